@@ -1,14 +1,17 @@
 #pragma once
 // The generic force loop (included by the engine_*.cpp instantiation files only).
 //
-// 1. Pair pass, parallel over the awake grains i: for each listed partner j (grain or wall
-//    particle) in contact, the contact law gives the force on i (and the torque); it is stored per
-//    pair slot and added to i's own total in slot order (slots apart hold zeros).
-// 2. Gather pass, parallel over the awake particles: each adds the pairs where it is the partner,
-//    with the opposite sign, in slot order, so the result is bitwise the same for any number of
-//    threads and Newton's third law holds exactly.
-// 3. Wall: each link once, then per wall particle its tether and links in a fixed order.
+// 1. Pairs: for each awake grain i and listed partner j (grain or wall particle) in contact, the
+//    contact law gives the force on i (and the torque), stored per pair slot; i gets the sum of
+//    its own pairs, j the opposite forces, each particle summing them in slot order. One thread
+//    does it in one pass (pairs_serial), several in a pair pass and a gather (pairs_parallel),
+//    bitwise the same.
+// 2. Wall: each link once, then per wall particle its tether and links in a fixed order.
 #include <algorithm>
+
+#ifdef _OPENMP
+#include <omp.h>
+#endif
 
 #include "dem/engine.hpp"
 #include "dem/kernels.hpp"
@@ -28,86 +31,23 @@ class Engine final : public ForceEngine {
   [[nodiscard]] bool needs_spin() const override { return Law::needs_spin; }
 
   void compute(System& s, double dt) override {
-    constexpr int H = Law::history_size;
-    const Eigen::Index ng = s.n_grains;
-    const auto& L = s.list;
-    const auto n_pairs = static_cast<Eigen::Index>(L.size());
+    const auto n_pairs = static_cast<Eigen::Index>(s.list.size());
     if (s.pair_force.cols() != n_pairs) s.pair_force.setZero(3, n_pairs);
     if constexpr (Law::needs_spin)
       if (s.pair_torque.cols() != n_pairs) s.pair_torque.setZero(3, n_pairs);
     if (static_cast<Eigen::Index>(s.touching.size()) != n_pairs) s.touching.assign(n_pairs, 0);
-
-    // Only the awake particles (System::moving: grains in flight, then the wall) are visited.
-    const auto n_moving = static_cast<std::int64_t>(s.moving.size());
-    const auto n_moving_grains = static_cast<std::int64_t>(s.moving_grains);
-    std::int64_t contacts = 0;
-    double max_overlap = 0;
-#pragma omp parallel for schedule(dynamic, 128) reduction(+ : contacts) reduction(max : max_overlap)
-    for (std::int64_t m = 0; m < n_moving_grains; ++m) {
-      const Eigen::Index i = s.moving[m];
-      const bool ai = s.active[i];
-      const Vec3 x_i = s.x.col(i);
-      Vec3 f_i = Vec3::Zero(), t_i = Vec3::Zero();  // the sum over i's own pairs, in slot order
-      for (auto k = L.start[i]; k < L.start[i + 1]; ++k) {
-        const auto j = L.partner[k];
-        const Vec3 r_ij = x_i - s.x.col(j);
-        const double r2 = r_ij.squaredNorm();
-        if (r2 >= kTouch2 || r2 == 0.0 || !ai || !s.active[j]) {
-          // Apart: a pair that was touching is cleared once; the others cost no write.
-          if (s.touching[k]) {
-            s.touching[k] = 0;
-            s.pair_force.col(k).setZero();
-            if constexpr (Law::needs_spin) s.pair_torque.col(k).setZero();
-            if constexpr (H > 0) std::fill_n(&s.history[static_cast<std::size_t>(k) * H], H, 0.0);
-          }
-          continue;
-        }
-        s.touching[k] = 1;
-        const Vec3 v_ij = s.v.col(i) - s.v.col(j);
-        Vec3 w_sum = Vec3::Zero();
-        if constexpr (Law::needs_spin) w_sum = s.w.col(i) + (j < ng ? Vec3(s.w.col(j)) : Vec3::Zero());
-        Vec3 spv = Vec3::Zero();
-        double* spring = H ? &s.history[static_cast<std::size_t>(k) * H] : nullptr;
-        if constexpr (H > 0) spv = Eigen::Map<Vec3>(spring);
-        const ContactForce c = law_(r_ij, r2, v_ij, w_sum, &spv, dt);
-        if constexpr (H > 0) Eigen::Map<Vec3>{spring} = spv;
-        s.pair_force.col(k) = c.force;
-        f_i += c.force;
-        if constexpr (Law::needs_spin) {
-          s.pair_torque.col(k) = c.torque;
-          t_i += c.torque;
-        }
-        ++contacts;
-        max_overlap = std::max(max_overlap, c.overlap);
-      }
-      s.a.col(i) = f_i;  // a force for now: the gather adds the reverse pairs and divides by m
-      if constexpr (Law::needs_spin) s.alpha.col(i) = t_i;
-    }
-    s.contacts = contacts;
-    s.max_overlap = max_overlap;
-
-    // Gather: each particle adds the pairs where it is the partner, with the opposite force, in
-    // slot order. Slots apart hold zeros: summing them costs less than a branch would.
-#pragma omp parallel for schedule(static)
-    for (std::int64_t mp = 0; mp < n_moving; ++mp) {
-      const Eigen::Index p = s.moving[mp];
-      const bool grain = p < ng;
-      Vec3 f = grain ? Vec3(s.a.col(p)) : Vec3::Zero(), t = Vec3::Zero();
-      if constexpr (Law::needs_spin)
-        if (grain) t = s.alpha.col(p);
-      for (auto m = L.rstart[p]; m < L.rstart[p + 1]; ++m) {
-        const auto k = L.rslot[m];
-        f -= s.pair_force.col(k);
-        if constexpr (Law::needs_spin) t += s.pair_torque.col(k);
-      }
-      s.a.col(p) = f / kMass;
-      if constexpr (Law::needs_spin)
-        if (grain) s.alpha.col(p) = t / kInertia;
-    }
+    int threads = 1;
+#ifdef _OPENMP
+    threads = omp_get_max_threads();
+#endif
+    if (threads > 1)
+      pairs_parallel(s, dt);
+    else
+      pairs_serial(s, dt);
 
     // Gravity acts on the grains only (the target is held by its tethers).
     if (gravity_.squaredNorm() > 0)
-      for (std::int64_t m = 0; m < n_moving_grains; ++m)
+      for (std::size_t m = 0; m < s.moving_grains; ++m)
         if (s.active[s.moving[m]]) s.a.col(s.moving[m]) += gravity_;
 
     s.target_force.setZero();
@@ -115,6 +55,161 @@ class Engine final : public ForceEngine {
   }
 
  private:
+  // Plain pointers to the arrays of a System, taken once per pass. A store through the char
+  // flags may alias anything, so the data pointers inside System and its vectors would be
+  // reloaded after each one; local copies are not.
+  struct View {
+    const double* x;
+    const double* v;
+    const double* w;
+    double* a;
+    double* alpha;
+    double* pair_force;
+    double* pair_torque;
+    double* history;
+    char* touching;
+    const char* active;
+    const std::int32_t* start;
+    const std::int32_t* partner;
+    const std::int32_t* rstart;
+    const std::int32_t* rslot;
+    Eigen::Index n_grains;
+    explicit View(System& s)
+        : x(s.x.data()), v(s.v.data()), w(Law::needs_spin ? s.w.data() : nullptr), a(s.a.data()),
+          alpha(Law::needs_spin ? s.alpha.data() : nullptr), pair_force(s.pair_force.data()),
+          pair_torque(Law::needs_spin ? s.pair_torque.data() : nullptr), history(s.history.data()),
+          touching(s.touching.data()), active(s.active.data()), start(s.list.start.data()),
+          partner(s.list.partner.data()), rstart(s.list.rstart.data()), rslot(s.list.rslot.data()),
+          n_grains(s.n_grains) {}
+  };
+  static Eigen::Map<const Vec3> col(const double* p, Eigen::Index i) { return Eigen::Map<const Vec3>(p + 3 * i); }
+  static Eigen::Map<Vec3> col(double* p, Eigen::Index i) { return Eigen::Map<Vec3>(p + 3 * i); }
+
+  // The contact between awake grain i and its listed partner j in slot k: false when apart (a
+  // pair that was touching is then cleared once; the others cost no write). Otherwise stores
+  // the pair's force (and torque) in its slot and returns them in c.
+  [[gnu::always_inline]] bool contact(const View& s, Eigen::Index i, bool ai, const Vec3& x_i, std::int32_t k,
+                                      std::int32_t j, double dt, ContactForce& c) const {
+    constexpr int H = Law::history_size;
+    const Vec3 r_ij = x_i - col(s.x, j);
+    const double r2 = r_ij.squaredNorm();
+    if (r2 >= kTouch2 || r2 == 0.0 || !ai || !s.active[j]) {
+      if (s.touching[k]) {
+        s.touching[k] = 0;
+        col(s.pair_force, k).setZero();
+        if constexpr (Law::needs_spin) col(s.pair_torque, k).setZero();
+        if constexpr (H > 0) std::fill_n(s.history + static_cast<std::size_t>(k) * H, H, 0.0);
+      }
+      return false;
+    }
+    s.touching[k] = 1;
+    const Vec3 v_ij = col(s.v, i) - col(s.v, j);
+    Vec3 w_sum = Vec3::Zero();
+    if constexpr (Law::needs_spin) w_sum = col(s.w, i) + (j < s.n_grains ? Vec3(col(s.w, j)) : Vec3::Zero());
+    Vec3 spv = Vec3::Zero();
+    double* spring = H ? s.history + static_cast<std::size_t>(k) * H : nullptr;
+    if constexpr (H > 0) spv = Eigen::Map<Vec3>(spring);
+    c = law_(r_ij, r2, v_ij, w_sum, &spv, dt);
+    if constexpr (H > 0) Eigen::Map<Vec3>{spring} = spv;
+    col(s.pair_force, k) = c.force;
+    if constexpr (Law::needs_spin) col(s.pair_torque, k) = c.torque;
+    return true;
+  }
+
+  // One thread: each pair's force goes straight to both particles (the partner gets it with the
+  // opposite sign, its torque as it is). Rows are visited in ascending i and every partner j > i,
+  // so each particle receives its reverse pairs in ascending slot order and before its own row:
+  // a_p = (own sum + reverse sum) / m is bitwise what the parallel pass and gather give.
+  void pairs_serial(System& sys, double dt) const {
+    const View s(sys);
+    const Eigen::Index ng = s.n_grains;
+    const std::int32_t* moving = sys.moving.data();
+    const std::size_t n_moving = sys.moving.size(), n_moving_grains = sys.moving_grains;
+    for (std::size_t m = 0; m < n_moving; ++m) {
+      col(s.a, moving[m]).setZero();
+      if constexpr (Law::needs_spin) col(s.alpha, moving[m]).setZero();
+    }
+    std::int64_t contacts = 0;
+    double max_overlap = 0;
+    ContactForce c;
+    for (std::size_t m = 0; m < n_moving_grains; ++m) {
+      const Eigen::Index i = moving[m];
+      const bool ai = s.active[i];
+      const Vec3 x_i = col(s.x, i);
+      Vec3 f_i = Vec3::Zero(), t_i = Vec3::Zero();
+      for (auto k = s.start[i]; k < s.start[i + 1]; ++k) {
+        const auto j = s.partner[k];
+        if (!contact(s, i, ai, x_i, k, j, dt, c)) continue;
+        f_i += c.force;
+        col(s.a, j) -= c.force;
+        if constexpr (Law::needs_spin) {
+          t_i += c.torque;
+          if (j < ng) col(s.alpha, j) += c.torque;
+        }
+        ++contacts;
+        max_overlap = std::max(max_overlap, c.overlap);
+      }
+      col(s.a, i) = (f_i + col(s.a, i)) / kMass;
+      if constexpr (Law::needs_spin) col(s.alpha, i) = (t_i + col(s.alpha, i)) / kInertia;
+    }
+    for (auto m = n_moving_grains; m < n_moving; ++m)  // the wall: reverse pairs only
+      col(s.a, moving[m]) = (Vec3::Zero() + col(s.a, moving[m])) / kMass;
+    sys.contacts = contacts;
+    sys.max_overlap = max_overlap;
+  }
+
+  // Several threads:
+  // 1. Pair pass, parallel over the awake grains i: each pair's force on i (and torque) is stored
+  //    in its slot and added to i's own sum in slot order (slots apart hold zeros).
+  // 2. Gather, parallel over the awake particles: each sums the pairs where it is the partner,
+  //    with the opposite force, in slot order, and adds its own sum, so the result is bitwise the
+  //    same for any number of threads and Newton's third law holds exactly.
+  void pairs_parallel(System& sys, double dt) const {
+    const View s(sys);
+    const Eigen::Index ng = s.n_grains;
+    // Only the awake particles (System::moving: grains in flight, then the wall) are visited.
+    const std::int32_t* moving = sys.moving.data();
+    const auto n_moving = static_cast<std::int64_t>(sys.moving.size());
+    const auto n_moving_grains = static_cast<std::int64_t>(sys.moving_grains);
+    std::int64_t contacts = 0;
+    double max_overlap = 0;
+#pragma omp parallel for schedule(dynamic, 128) reduction(+ : contacts) reduction(max : max_overlap)
+    for (std::int64_t m = 0; m < n_moving_grains; ++m) {
+      const Eigen::Index i = moving[m];
+      const bool ai = s.active[i];
+      const Vec3 x_i = col(s.x, i);
+      Vec3 f_i = Vec3::Zero(), t_i = Vec3::Zero();  // the sum over i's own pairs, in slot order
+      ContactForce c;
+      for (auto k = s.start[i]; k < s.start[i + 1]; ++k) {
+        if (!contact(s, i, ai, x_i, k, s.partner[k], dt, c)) continue;
+        f_i += c.force;
+        if constexpr (Law::needs_spin) t_i += c.torque;
+        ++contacts;
+        max_overlap = std::max(max_overlap, c.overlap);
+      }
+      col(s.a, i) = f_i;  // the own sum for now: the gather adds the reverse pairs and divides by m
+      if constexpr (Law::needs_spin) col(s.alpha, i) = t_i;
+    }
+    sys.contacts = contacts;
+    sys.max_overlap = max_overlap;
+
+    // Slots apart hold zeros: summing them costs less than a branch would.
+#pragma omp parallel for schedule(static)
+    for (std::int64_t mp = 0; mp < n_moving; ++mp) {
+      const Eigen::Index p = moving[mp];
+      const bool grain = p < ng;
+      Vec3 f = Vec3::Zero(), t = Vec3::Zero();
+      for (auto m = s.rstart[p]; m < s.rstart[p + 1]; ++m) {
+        const auto k = s.rslot[m];
+        f -= col(s.pair_force, k);
+        if constexpr (Law::needs_spin) t += col(s.pair_torque, k);
+      }
+      col(s.a, p) = ((grain ? Vec3(col(s.a, p)) : Vec3::Zero()) + f) / kMass;
+      if constexpr (Law::needs_spin)
+        if (grain) col(s.alpha, p) = (Vec3(col(s.alpha, p)) + t) / kInertia;
+    }
+  }
+
   void wall_forces(System& s) {
     const Eigen::Index ng = s.n_grains, nw = s.n_wall;
     const auto& W = s.wall;

@@ -164,10 +164,10 @@ void Simulation::step() {
   const auto n = static_cast<std::int64_t>(s_.moving.size());
   const auto ng = static_cast<std::int64_t>(s_.n_grains);
   const std::int32_t* moving = s_.moving.data();
-  const bool euler = !s_.has_history, ab2 = p_.integrator == Integrator::ab2;
+  const bool euler = !s_.has_history, ab2 = p_.integrator == Integrator::ab2, spin = s_.has_spin;
   // One parallel region: the awake particles are integrated (and checked against the list's
   // reference positions: a rebuild is due when one moved more than half the skin), the dormant
-  // ones moved rigidly.
+  // ones moved rigidly; with AB2, whose step ends here, the scan of post_step is done on the way.
   const double half_skin = (s_.list.cutoff - kDiameter) / 2, limit = half_skin * half_skin;
   const Eigen::Matrix3Xd& x_ref = s_.list.x_ref;
   bool moved = x_ref.cols() != s_.x.cols();
@@ -175,56 +175,68 @@ void Simulation::step() {
                                                      : Eigen::Vector3d(dt * u_rigid_);
   const auto nd = static_cast<std::int64_t>(dormant_list_.size());
   const std::int32_t* dormant = dormant_list_.data();
+  const Integrate in{s_.x.data(), s_.v.data(), s_.a.data(), s_.v_prev.data(), s_.a_prev.data(),
+                     spin ? s_.w.data() : nullptr, spin ? s_.alpha.data() : nullptr,
+                     spin ? s_.alpha_prev.data() : nullptr, x_ref.data(), s_.active.data(), moving,
+                     dt, limit, ng, spin};
+  const FrontScan scan_of{*this};
+  std::int64_t leaving = 0, leaving_dormant = 0;
+  double h_front = -std::numeric_limits<double>::infinity();
 #pragma omp parallel
   {
-#pragma omp for schedule(static) reduction(|| : moved) nowait
-    for (std::int64_t m = 0; m < n; ++m) {
-      const auto i = moving[m];
-      if (!s_.active[i]) continue;
-      if (ab2) {
-        const Eigen::Vector3d v = s_.v.col(i), a = s_.a.col(i);
-        if (euler) {
-          s_.x.col(i) += dt * v;
-          s_.v.col(i) += dt * a;
-        } else {
-          s_.x.col(i) += dt * (1.5 * v - 0.5 * s_.v_prev.col(i));
-          s_.v.col(i) += dt * (1.5 * a - 0.5 * s_.a_prev.col(i));
-        }
-        s_.v_prev.col(i) = v;
-        s_.a_prev.col(i) = a;
-        if (s_.has_spin && i < ng) {
-          const Eigen::Vector3d al = s_.alpha.col(i);
-          s_.w.col(i) += euler ? Eigen::Vector3d(dt * al) : Eigen::Vector3d(dt * (1.5 * al - 0.5 * s_.alpha_prev.col(i)));
-          s_.alpha_prev.col(i) = al;
-        }
-      } else {
-        s_.v.col(i) += 0.5 * dt * s_.a.col(i);
-        s_.x.col(i) += dt * s_.v.col(i);
-        if (s_.has_spin && i < ng) s_.w.col(i) += 0.5 * dt * s_.alpha.col(i);
-      }
-      if (!moved && (s_.x.col(i) - x_ref.col(i)).squaredNorm() > limit) moved = true;
-    }
-    // Bitwise what the integrator would do with v = v_prev = u0 and a = 0.
+    // Local copies: inside the region the shared variables are reached through pointers, which
+    // every store of a double might alias.
+    const Integrate loc = in;
+    const FrontScan scan = scan_of;
+    bool moved_l = false;
+    std::int64_t leaving_l = 0;
+    double front_l = h_front;
+    auto update = [&](auto mode) {
 #pragma omp for schedule(static) nowait
-    for (std::int64_t m = 0; m < nd; ++m) s_.x.col(dormant[m]) += dx_dormant;
+      for (std::int64_t m = 0; m < n; ++m)
+        if (loc.update<decltype(mode)::value>(m, moved_l)) scan(m, moving[m], leaving_l, front_l);
+    };
+    if (!ab2)
+      update(std::integral_constant<int, 2>{});
+    else if (euler)
+      update(std::integral_constant<int, 1>{});
+    else
+      update(std::integral_constant<int, 0>{});
+    // Bitwise what the integrator would do with v = v_prev = u0 and a = 0. Dormant grains can
+    // leave too (a jet that misses the target, or flies sideways).
+    std::int64_t leaving_d = 0;
+    const Eigen::Vector3d dxd = dx_dormant;
+#pragma omp for schedule(static) nowait
+    for (std::int64_t m = 0; m < nd; ++m) {
+      Eigen::Map<Eigen::Vector3d>(loc.x + 3 * static_cast<std::int64_t>(dormant[m])) += dxd;
+      leaving_d += scan.leaves(dormant[m]);
+    }
+#pragma omp critical
+    {
+      moved = moved || moved_l;
+      leaving += leaving_l;
+      leaving_dormant += leaving_d;
+      h_front = std::max(h_front, front_l);
+    }
   }
   if (ab2) s_.has_history = true;
   ++s_.step;
   s_.time = static_cast<double>(s_.step) * dt;
   if (moved) rebuild_list();
   compute_forces();
-  if (p_.integrator == Integrator::vv) {
+  if (!ab2) {
     const auto nm = static_cast<std::int64_t>(s_.moving.size());
     const std::int32_t* mv = s_.moving.data();
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(static) reduction(+ : leaving) reduction(max : h_front)
     for (std::int64_t m = 0; m < nm; ++m) {
       const auto i = mv[m];
       if (!s_.active[i]) continue;
       s_.v.col(i) += 0.5 * dt * s_.a.col(i);
-      if (s_.has_spin && i < ng) s_.w.col(i) += 0.5 * dt * s_.alpha.col(i);
+      if (spin && i < ng) s_.w.col(i) += 0.5 * dt * s_.alpha.col(i);
+      scan_of(m, i, leaving, h_front);
     }
   }
-  post_step();
+  post_step(Scan{leaving, leaving_dormant, h_front});
   check_guards();
 }
 
@@ -232,48 +244,25 @@ void Simulation::run_until(double t_end) {
   while (s_.time < t_end - 0.5 * p_.dt && in_flight_ > 0) step();
 }
 
-void Simulation::post_step() {
-  // One parallel pass over the awake particles: who leaves the zone, and the disturbance front.
-  const double r2 = zone_.radius * zone_.radius, z_min = zone_.z_min;
-  auto leaves = [&](Eigen::Index i) {
-    const double x = s_.x(0, i), y = s_.x(1, i);
-    return x * x + y * y > r2 || s_.x(2, i) < z_min;
-  };
-  const auto n = static_cast<std::int64_t>(s_.moving.size());
-  const auto ng = static_cast<std::int64_t>(s_.moving_grains);
-  const std::int32_t* moving = s_.moving.data();
-  const double dv_max = p_.wake_tol * speed_;
-  const bool front = wake_on_ && !dormant_list_.empty();
-  std::int64_t n_leaving = 0;
-  double h_front = -std::numeric_limits<double>::infinity();
-  const auto nd = static_cast<std::int64_t>(dormant_list_.size());
-#pragma omp parallel
-  {
-#pragma omp for schedule(static) reduction(+ : n_leaving) reduction(max : h_front) nowait
-  for (std::int64_t m = 0; m < n; ++m) {
-    const auto i = moving[m];
-    if (!s_.active[i]) continue;
-    if (m < ng) {
-      n_leaving += leaves(i);
-      if (front && (s_.v.col(i) - u_rigid_).cwiseAbs().maxCoeff() > dv_max)
-        h_front = std::max(h_front, upstream_.dot(s_.x.col(i)));
-    } else if (front) {
-      h_front = std::max(h_front, upstream_.dot(s_.x.col(i)));  // the wall is always disturbed
-    }
-  }
-  // Dormant grains can leave too (a jet that misses the target, or flies sideways).
-#pragma omp for schedule(static) reduction(+ : n_leaving) nowait
-  for (std::int64_t m = 0; m < nd; ++m) n_leaving += leaves(dormant_list_[m]);
-  }
-  if (n_leaving > 0) {
+Simulation::FrontScan::FrontScan(const Simulation& sim)
+    : s(sim.s_), r2(sim.zone_.radius * sim.zone_.radius), z_min(sim.zone_.z_min),
+      front(sim.wake_on_ && !sim.dormant_list_.empty()), dv_max(sim.p_.wake_tol * sim.speed_),
+      u(sim.u_rigid_), up(sim.upstream_), moving_grains(static_cast<std::int64_t>(sim.s_.moving_grains)) {}
+
+void Simulation::post_step(const Scan& scan) {
+  const FrontScan scan_of{*this};
+  if (scan.leaving + scan.leaving_dormant > 0) {
     std::vector<std::int32_t> leaving;
-    for (std::int64_t m = 0; m < ng; ++m)
-      if (s_.active[moving[m]] && leaves(moving[m])) leaving.push_back(moving[m]);
-    for (const auto i : dormant_list_)
-      if (leaves(i)) leaving.push_back(i);
+    if (scan.leaving > 0)
+      for (std::size_t m = 0; m < s_.moving_grains; ++m)
+        if (s_.active[s_.moving[m]] && scan_of.leaves(s_.moving[m])) leaving.push_back(s_.moving[m]);
+    if (scan.leaving_dormant > 0)
+      for (const auto i : dormant_list_)
+        if (scan_of.leaves(i)) leaving.push_back(i);
     scatter(leaving);
   }
-  if (front && h_front > h_cut_ - speed_ * (s_.time - t_cut_) - 0.5 * p_.wake_margin) wake(h_front);
+  const bool front = wake_on_ && !dormant_list_.empty();
+  if (front && scan.h_front > h_cut_ - speed_ * (s_.time - t_cut_) - 0.5 * p_.wake_margin) wake(scan.h_front);
 }
 
 void Simulation::scatter(std::vector<std::int32_t>& leaving) {

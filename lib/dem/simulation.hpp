@@ -8,6 +8,7 @@
 //       w likewise with the angular acceleration; the first step is explicit Euler.
 //  vv   velocity Verlet: v' = v + dt/2 a(t); x += dt v'; a(t+dt) from (x, v'); v = v' + dt/2 a.
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <optional>
 #include <string>
@@ -89,7 +90,82 @@ class Simulation {
   void compute_forces();
   void init_wake();
   void wake(double h_front);
-  void post_step();  // scattering, then the disturbance front and any wake it calls for
+  // What the end of a step found: grains leaving the zone (awake, dormant) and the front.
+  struct Scan {
+    std::int64_t leaving = 0, leaving_dormant = 0;
+    double h_front = -std::numeric_limits<double>::infinity();
+  };
+  // One integration step of awake particle m (an entry of System::moving); mode 0: AB2, 1: its
+  // first step (explicit Euler), 2: the first half of velocity Verlet. Sets `moved` when the
+  // particle is more than half the skin from its reference position. Returns whether the
+  // particle was active (and, for AB2, is at the end of its step: post_step's scan follows).
+  struct Integrate {
+    double *x, *v, *a, *v_prev, *a_prev, *w, *alpha, *alpha_prev;
+    const double* x_ref;
+    const char* active;
+    const std::int32_t* moving;
+    double dt, limit;
+    Eigen::Index n_grains;
+    bool spin;
+    template <int Mode>
+    [[gnu::always_inline]] bool update(std::int64_t m, bool& moved) const {
+      const auto i = moving[m];
+      if (!active[i]) return false;
+      const std::int64_t o = 3 * static_cast<std::int64_t>(i);
+      double d2 = 0;
+      for (int c = 0; c < 3; ++c) {
+        const double vc = v[o + c], ac = a[o + c];
+        if constexpr (Mode == 0) {
+          x[o + c] += dt * (1.5 * vc - 0.5 * v_prev[o + c]);
+          v[o + c] = vc + dt * (1.5 * ac - 0.5 * a_prev[o + c]);
+        } else if constexpr (Mode == 1) {
+          x[o + c] += dt * vc;
+          v[o + c] = vc + dt * ac;
+        } else {
+          v[o + c] = vc + 0.5 * dt * ac;
+          x[o + c] += dt * v[o + c];
+        }
+        if constexpr (Mode != 2) {
+          v_prev[o + c] = vc;
+          a_prev[o + c] = ac;
+        }
+        const double dx = x[o + c] - x_ref[o + c];
+        d2 += dx * dx;
+      }
+      if (spin && i < n_grains)
+        for (int c = 0; c < 3; ++c) {
+          const double al = alpha[o + c];
+          if constexpr (Mode == 0) w[o + c] += dt * (1.5 * al - 0.5 * alpha_prev[o + c]);
+          if constexpr (Mode == 1) w[o + c] += dt * al;
+          if constexpr (Mode == 2) w[o + c] += 0.5 * dt * al;
+          if constexpr (Mode != 2) alpha_prev[o + c] = al;
+        }
+      if (d2 > limit) moved = true;
+      return Mode != 2;
+    }
+  };
+  // The scan itself, per awake particle i (entry m of System::moving) at the end of a step:
+  // whether it leaves the zone, and the disturbance front (a wall particle is always disturbed).
+  struct FrontScan {
+    explicit FrontScan(const Simulation& sim);
+    const System& s;
+    double r2, z_min;
+    bool front;
+    double dv_max;
+    Eigen::Vector3d u, up;
+    std::int64_t moving_grains;
+    [[nodiscard]] bool leaves(Eigen::Index i) const {
+      const double x = s.x(0, i), y = s.x(1, i);
+      return x * x + y * y > r2 || s.x(2, i) < z_min;
+    }
+    [[gnu::always_inline]] void operator()(std::int64_t m, Eigen::Index i, std::int64_t& leaving, double& h_front) const {
+      const bool grain = m < moving_grains;
+      if (grain) leaving += leaves(i);
+      if (front && (!grain || (s.v.col(i) - u).cwiseAbs().maxCoeff() > dv_max))
+        h_front = std::max(h_front, up.dot(s.x.col(i)));
+    }
+  };
+  void post_step(const Scan& scan);  // scattering, then any wake the front calls for
   void scatter(std::vector<std::int32_t>& leaving);
   void check_guards() const;
 

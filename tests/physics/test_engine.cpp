@@ -123,6 +123,7 @@ TEST_CASE("a jet on the target: nothing passes through, every grain counted once
 
 TEST_CASE("the same run gives bitwise the same state on 1 and 2 threads", "[physics][determinism]") {
 #ifdef _OPENMP
+  // One thread takes the single-pass force loop, two the pair pass and gather (engine_impl.hpp).
   gj::scene::JetSpec js;
   js.diameter = 5;
   js.length = 12;
@@ -131,19 +132,29 @@ TEST_CASE("the same run gives bitwise the same state on 1 and 2 threads", "[phys
   gj::scene::WallSpec ws;
   ws.diameter = 9;
   const auto wall = gj::scene::build_wall(ws);
-  auto run = [&](int threads) {
-    omp_set_num_threads(threads);
-    Simulation sim(params(0.3), jet.grains, wall_input(wall), Zone{9.5, -5});
-    for (int k = 0; k < 4000; ++k) sim.step();
-    omp_set_num_threads(1);
-    return sim.system();
-  };
-  const auto a = run(1), b = run(2);
-  REQUIRE(a.contacts > 0);
-  CHECK(a.x == b.x);
-  CHECK(a.v == b.v);
-  CHECK(a.w == b.w);
-  CHECK(a.history == b.history);
+  for (const double mu : {0.3, 0.0})
+    for (const auto integ : {Integrator::ab2, Integrator::vv}) {
+      DemParams p;
+      p.mu = mu;
+      p.integrator = integ;
+      const auto resolved = p.resolve(true);
+      auto run = [&](int threads) {
+        omp_set_num_threads(threads);
+        Simulation sim(resolved, jet.grains, wall_input(wall), Zone{9.5, -5});
+        for (int k = 0; k < 4000; ++k) sim.step();
+        omp_set_num_threads(1);
+        return sim.system();
+      };
+      const auto a = run(1), b = run(2);
+      INFO("mu = " << mu << (integ == Integrator::ab2 ? ", ab2" : ", vv"));
+      REQUIRE(a.contacts > 0);
+      CHECK(a.x == b.x);
+      CHECK(a.v == b.v);
+      CHECK(a.a == b.a);
+      CHECK(a.w == b.w);
+      CHECK(a.history == b.history);
+      CHECK(a.pair_force == b.pair_force);
+    }
 #else
   SUCCEED("built without OpenMP: one thread only");
 #endif
