@@ -164,50 +164,59 @@ class Engine final : public ForceEngine {
   // 2. Gather, parallel over the awake particles: each sums the pairs where it is the partner,
   //    with the opposite force, in slot order, and adds its own sum, so the result is bitwise the
   //    same for any number of threads and Newton's third law holds exactly.
-  void pairs_parallel(System& sys, double dt) const {
-    const View s(sys);
-    const Eigen::Index ng = s.n_grains;
+  void pairs_parallel(System& sys, double step_dt) const {
+    const View shared(sys);
+    const Eigen::Index ng = sys.n_grains;
     // Only the awake particles (System::moving: grains in flight, then the wall) are visited.
     const std::int32_t* moving = sys.moving.data();
     const auto n_moving = static_cast<std::int64_t>(sys.moving.size());
     const auto n_moving_grains = static_cast<std::int64_t>(sys.moving_grains);
     std::int64_t contacts = 0;
     double max_overlap = 0;
-#pragma omp parallel for schedule(dynamic, 128) reduction(+ : contacts) reduction(max : max_overlap)
-    for (std::int64_t m = 0; m < n_moving_grains; ++m) {
-      const Eigen::Index i = moving[m];
-      const bool ai = s.active[i];
-      const Vec3 x_i = col(s.x, i);
-      Vec3 f_i = Vec3::Zero(), t_i = Vec3::Zero();  // the sum over i's own pairs, in slot order
-      ContactForce c;
-      for (auto k = s.start[i]; k < s.start[i + 1]; ++k) {
-        if (!contact(s, i, ai, x_i, k, s.partner[k], dt, c)) continue;
-        f_i += c.force;
-        if constexpr (Law::needs_spin) t_i += c.torque;
-        ++contacts;
-        max_overlap = std::max(max_overlap, c.overlap);
+    // Both passes split the awake particles the same way (static: contiguous, equal counts),
+    // so each thread finds in its cache the data it wrote the pass before, as does the
+    // integration loop (simulation.cpp).
+#pragma omp parallel
+    {
+      // Private copies: a store through the char flags may alias anything shared.
+      const View s = shared;
+      const double dt = step_dt;
+#pragma omp for schedule(static) reduction(+ : contacts) reduction(max : max_overlap)
+      for (std::int64_t m = 0; m < n_moving_grains; ++m) {
+        const Eigen::Index i = moving[m];
+        const bool ai = s.active[i];
+        const Vec3 x_i = col(s.x, i);
+        Vec3 f_i = Vec3::Zero(), t_i = Vec3::Zero();  // the sum over i's own pairs, in slot order
+        ContactForce c;
+        for (auto k = s.start[i]; k < s.start[i + 1]; ++k) {
+          if (!contact(s, i, ai, x_i, k, s.partner[k], dt, c)) continue;
+          f_i += c.force;
+          if constexpr (Law::needs_spin) t_i += c.torque;
+          ++contacts;
+          max_overlap = std::max(max_overlap, c.overlap);
+        }
+        col(s.a, i) = f_i;  // the own sum for now: the gather adds the reverse pairs and divides by m
+        if constexpr (Law::needs_spin) col(s.alpha, i) = t_i;
       }
-      col(s.a, i) = f_i;  // the own sum for now: the gather adds the reverse pairs and divides by m
-      if constexpr (Law::needs_spin) col(s.alpha, i) = t_i;
+      // (implicit barrier) Every slot holds its force now. Slots apart hold zeros: summing them
+      // costs less than a branch would.
+#pragma omp for schedule(static)
+      for (std::int64_t mp = 0; mp < n_moving; ++mp) {
+        const Eigen::Index p = moving[mp];
+        const bool grain = p < ng;
+        Vec3 f = Vec3::Zero(), t = Vec3::Zero();
+        for (auto m = s.rstart[p]; m < s.rstart[p + 1]; ++m) {
+          const auto k = s.rslot[m];
+          f -= col(s.pair_force, k);
+          if constexpr (Law::needs_spin) t += col(s.pair_torque, k);
+        }
+        col(s.a, p) = ((grain ? Vec3(col(s.a, p)) : Vec3::Zero()) + f) / kMass;
+        if constexpr (Law::needs_spin)
+          if (grain) col(s.alpha, p) = (Vec3(col(s.alpha, p)) + t) / kInertia;
+      }
     }
     sys.contacts = contacts;
     sys.max_overlap = max_overlap;
-
-    // Slots apart hold zeros: summing them costs less than a branch would.
-#pragma omp parallel for schedule(static)
-    for (std::int64_t mp = 0; mp < n_moving; ++mp) {
-      const Eigen::Index p = moving[mp];
-      const bool grain = p < ng;
-      Vec3 f = Vec3::Zero(), t = Vec3::Zero();
-      for (auto m = s.rstart[p]; m < s.rstart[p + 1]; ++m) {
-        const auto k = s.rslot[m];
-        f -= col(s.pair_force, k);
-        if constexpr (Law::needs_spin) t += col(s.pair_torque, k);
-      }
-      col(s.a, p) = ((grain ? Vec3(col(s.a, p)) : Vec3::Zero()) + f) / kMass;
-      if constexpr (Law::needs_spin)
-        if (grain) col(s.alpha, p) = (Vec3(col(s.alpha, p)) + t) / kInertia;
-    }
   }
 
   void wall_forces(System& s) {
