@@ -54,10 +54,10 @@ Simulation::Simulation(const DemParams::Resolved& params, const ParticleSet& gra
 // --- The dormant crystal -------------------------------------------------------------------------
 // MODEL.md's jet starts as a crystal whose grains all move at u0 and do not touch. Until a
 // disturbance reaches them they move rigidly: no contact force, no change of velocity. The
-// disturbance from the impact runs up the crystal and decays there exponentially (by ~1e-6 of
-// u0 within ~50 d in the standard scene), so most of the incoming crystal never feels more than
-// round-off. Such grains are "dormant": they leave the pair list and the force loop and are
-// moved by x += dt u0 (what the integrators give them bitwise: a = 0, v = v_prev = u0).
+// disturbance from the impact runs up the crystal as sound and decays there exponentially (in the
+// standard scene, at t = 50, velocity deviations of 1e-2 u0 at 20 d above the target, 1e-4 at
+// 40 d, 1e-8 at 70 d). Such grains are "dormant": they leave the pair list and the force loop and
+// are moved by x += dt u0 (what the integrators give them bitwise: a = 0, v = v_prev = u0).
 //
 // Along the upstream direction h = x . (-u0/|u0|), dormant grains all lie beyond a cut h_cut,
 // which moves with them. Each step the front h_F is the largest h of an awake particle that is
@@ -69,6 +69,13 @@ Simulation::Simulation(const DemParams::Resolved& params, const ParticleSet& gra
 // dormant one. What this leaves out: the contact forces between the awake crystal ahead of the
 // front and the dormant grains, which come only from disturbances below wake_tol. wake_tol = 0
 // turns it off; gravity (a != 0) and grains that touch or move at other velocities never sleep.
+//
+// The default wake_tol = 1e-4 leaves out velocity deviations below 1e-4 u0 in the incoming
+// crystal (kinetic energy below 1e-8 of the jet's, temperatures below 1e-8 u0^2 where the flow
+// near the target has 1e-2). On the standard scene psi0, T_g, sigma_zz and phi near the target
+// differ from the computed run (wake_tol = 0) by no more than runs at 1e-8 and 1e-6 do, which
+// differ from it by chaos alone (README, "Performance"); 1e-3 starts to show (phi at the axis
+// +2 %, T_g -5 %). The cost: 1e-8 computes 60 % more grain-steps than 1e-4.
 
 void Simulation::init_wake() {
   const Eigen::Index ng = s_.n_grains;

@@ -1,7 +1,8 @@
 // The dormant crystal (lib/dem/simulation.cpp): the undisturbed incoming jet is moved rigidly
 // instead of computed. These tests show what it changes: nothing where nothing disturbs the
-// crystal (bitwise), less than its tolerance allows right after an impact, and no observable
-// beyond statistical error over a whole run; and that grains that touch or feel a force never sleep.
+// crystal (bitwise), less than its tolerance allows right after an impact (at 1e-8), and no
+// observable beyond statistical error over a whole run (at the default tolerance); and that
+// grains that touch or feel a force never sleep.
 #include <catch2/catch.hpp>
 
 #include <cmath>
@@ -93,7 +94,9 @@ TEST_CASE("after an impact the dormant crystal changes the run by less than its 
   CHECK(rigid.dormant_count() > n / 2);  // all but the grains near the target at the start
   // Until t = 6 the disturbance runs up the crystal and wakes it in stages; before chaos in
   // the flow amplifies differences, the runs differ by far less than a grain diameter: the neglected
-  // forces are those of velocity deviations below 1e-8 u0.
+  // forces are those of velocity deviations below 1e-8 u0. (At the default 1e-4 the same
+  // comparison gives 6e-3 d and 0.045 u0: collisions in the flow amplify any difference, so
+  // there only the statistics compare, as in the next test.)
   while (computed.system().time < 6) {
     computed.step();
     rigid.step();
@@ -119,7 +122,7 @@ TEST_CASE("over a whole impact the scattering is the same within statistical err
     }
     return recs;
   };
-  const auto a = scattering(run(0)), b = scattering(run(1e-8));
+  const auto a = scattering(run(0)), b = scattering(run(DemParams{}.wake_tol));
   const auto na = static_cast<double>(a.counts[0]), nb = static_cast<double>(b.counts[0]);
   INFO("psi0 computed " << a.psi0 << " +- " << a.psi0_sem_grains << " (" << na << " grains), dormant crystal "
                         << b.psi0 << " +- " << b.psi0_sem_grains << " (" << nb << ")");
