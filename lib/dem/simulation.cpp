@@ -109,7 +109,33 @@ void Simulation::init_wake() {
       s_.dormant[i] = 1;
       dormant_list_.push_back(static_cast<std::int32_t>(i));
     }
+  dormant_exit_ = dormant_exit_time();
   if (!dormant_list_.empty()) rebuild_list();
+}
+
+// The earliest time a dormant grain, moving on at u0, would leave the zone (infinity: never).
+// Wakes and scattering only remove dormant grains, so the value stays a safe lower bound.
+double Simulation::dormant_exit_time() const {
+  const double inf = std::numeric_limits<double>::infinity();
+  const Eigen::Vector3d& u = u_rigid_;
+  const double R2 = zone_.radius * zone_.radius, a = u.x() * u.x() + u.y() * u.y();
+  double first = inf;
+  for (const auto i : dormant_list_) {
+    const Eigen::Vector3d p = s_.x.col(i);
+    double t = inf;
+    if (u.z() < 0 && std::isfinite(zone_.z_min)) t = std::max(0.0, (p.z() - zone_.z_min) / -u.z());
+    if (std::isfinite(R2)) {
+      const double c = p.x() * p.x() + p.y() * p.y() - R2;
+      if (c > 0) {
+        t = 0;  // outside already
+      } else if (a > 0) {  // the later root of |p + u t|^2 = R^2 (the disc is left there)
+        const double b = 2 * (p.x() * u.x() + p.y() * u.y());
+        t = std::min(t, std::max(0.0, (-b + std::sqrt(b * b - 4 * a * c)) / (2 * a)));
+      }
+    }
+    first = std::min(first, t);
+  }
+  return s_.time + first;
 }
 
 void Simulation::wake(double h_front) {
@@ -143,6 +169,7 @@ void Simulation::restore_wake(const WakeState& w) {
   dormant_list_.clear();
   for (Eigen::Index i = 0; i < s_.n_grains; ++i)
     if (s_.dormant[i]) dormant_list_.push_back(static_cast<std::int32_t>(i));
+  dormant_exit_ = dormant_exit_time();
 }
 
 void Simulation::rebuild_list() {
@@ -182,6 +209,7 @@ void Simulation::step() {
                                                      : Eigen::Vector3d(dt * u_rigid_);
   const auto nd = static_cast<std::int64_t>(dormant_list_.size());
   const std::int32_t* dormant = dormant_list_.data();
+  const bool check_dormant = s_.time + 10 * dt >= dormant_exit_;  // (10 steps to spare for round-off)
   const Integrate in{s_.x.data(), s_.v.data(), s_.a.data(), s_.v_prev.data(), s_.a_prev.data(),
                      spin ? s_.w.data() : nullptr, spin ? s_.alpha.data() : nullptr,
                      spin ? s_.alpha_prev.data() : nullptr, x_ref.data(), s_.active.data(), moving,
@@ -210,13 +238,13 @@ void Simulation::step() {
     else
       update(std::integral_constant<int, 0>{});
     // Bitwise what the integrator would do with v = v_prev = u0 and a = 0. Dormant grains can
-    // leave too (a jet that misses the target, or flies sideways).
+    // leave too (a jet that misses the target, or flies sideways), but not before dormant_exit_.
     std::int64_t leaving_d = 0;
     const Eigen::Vector3d dxd = dx_dormant;
 #pragma omp for schedule(static) nowait
     for (std::int64_t m = 0; m < nd; ++m) {
       Eigen::Map<Eigen::Vector3d>(loc.x + 3 * static_cast<std::int64_t>(dormant[m])) += dxd;
-      leaving_d += scan.leaves(dormant[m]);
+      if (check_dormant) leaving_d += scan.leaves(dormant[m]);
     }
 #pragma omp critical
     {

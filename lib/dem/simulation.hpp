@@ -90,6 +90,7 @@ class Simulation {
   void compute_forces();
   void init_wake();
   void wake(double h_front);
+  [[nodiscard]] double dormant_exit_time() const;
   // What the end of a step found: grains leaving the zone (awake, dormant) and the front.
   struct Scan {
     std::int64_t leaving = 0, leaving_dormant = 0;
@@ -184,6 +185,7 @@ class Simulation {
   double speed_ = 0;
   double h_cut_ = 0, t_cut_ = 0;
   std::vector<std::int32_t> dormant_list_;  // ascending
+  double dormant_exit_ = -std::numeric_limits<double>::infinity();  // see dormant_exit_time()
   std::int64_t wakes_ = 0;
 };
 

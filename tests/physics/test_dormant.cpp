@@ -5,6 +5,7 @@
 // grains that touch or feel a force never sleep.
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <cmath>
 
 #include "analysis/scatter.hpp"
@@ -57,12 +58,18 @@ gj::analysis::ScatterResult scattering(const std::vector<ScatterRecord>& recs) {
 }  // namespace
 
 TEST_CASE("a jet in free flight sleeps and moves bitwise as if every grain were computed", "[physics][dormant]") {
-  const auto grains = jet(5, 20, 3);
+  auto grains = jet(5, 20, 3);
+  // Straight down, its lowest grains cross the zone floor; flying obliquely (0.6, 0, -0.8) u0,
+  // grains also leave through the side (the dormant grains' exit time is predicted, not checked
+  // each step: simulation.cpp).
+  for (const bool oblique : {false, true})
   for (const auto integ : {Integrator::ab2, Integrator::vv}) {
-    INFO("integrator " << to_string(integ));
-    // No target: nothing disturbs the crystal. Its lowest grains cross the zone floor and scatter.
-    Simulation computed(params(0, false, integ), grains, std::nullopt, Zone{100, -3});
-    Simulation rigid(params(1e-8, false, integ), grains, std::nullopt, Zone{100, -3});
+    INFO("integrator " << to_string(integ) << (oblique ? ", oblique" : ""));
+    if (oblique) grains.velocity.colwise() = Eigen::Vector3d(0.6, 0, -0.8);
+    // No target: nothing disturbs the crystal.
+    const Zone zone = oblique ? Zone{4, -3} : Zone{100, -3};
+    Simulation computed(params(0, false, integ), grains, std::nullopt, zone);
+    Simulation rigid(params(1e-8, false, integ), grains, std::nullopt, zone);
     CHECK(computed.dormant_count() == 0);
     CHECK(rigid.dormant_count() == grains.size());
     std::vector<ScatterRecord> a, b;
@@ -72,7 +79,8 @@ TEST_CASE("a jet in free flight sleeps and moves bitwise as if every grain were 
       for (auto& r : computed.take_scattered()) a.push_back(r);
       for (auto& r : rigid.take_scattered()) b.push_back(r);
     }
-    REQUIRE(a.size() > 10);  // some grains have left through the floor
+    REQUIRE(a.size() > 10);  // some grains have left through the floor (or the side)
+    if (oblique) CHECK(std::any_of(a.begin(), a.end(), [](const ScatterRecord& r) { return r.position.z() > -3; }));
     REQUIRE(a.size() == b.size());
     for (std::size_t m = 0; m < a.size(); ++m) {
       CHECK(a[m].id == b[m].id);
