@@ -160,6 +160,35 @@ TEST_CASE("the same run gives bitwise the same state on 1 and 2 threads", "[phys
 #endif
 }
 
+TEST_CASE("the pair list's skin changes when lists are built, not the trajectory", "[physics][determinism]") {
+  // Only pairs in contact carry a force, every pair closer than d is listed whatever the skin,
+  // and each particle sums its forces in a fixed order: so the skin (how often the list is
+  // rebuilt, how many pairs it holds) cannot change a single bit.
+  gj::scene::JetSpec js;
+  js.diameter = 5;
+  js.length = 12;
+  js.seed = 4;
+  const auto jet = gj::scene::build_jet(js);
+  gj::scene::WallSpec ws;
+  ws.diameter = 9;
+  const auto wall = gj::scene::build_wall(ws);
+  auto run = [&](double skin) {
+    DemParams p;
+    p.mu = 0.3;
+    p.skin = skin;
+    Simulation sim(p.resolve(true), jet.grains, wall_input(wall), Zone{9.5, -5});
+    for (int k = 0; k < 4000; ++k) sim.step();
+    return std::make_pair(sim.system(), sim.list_builds());
+  };
+  const auto [a, builds_a] = run(0.2);
+  const auto [b, builds_b] = run(0.5);
+  REQUIRE(a.contacts > 0);
+  CHECK(builds_a > builds_b);
+  CHECK(a.x == b.x);
+  CHECK(a.v == b.v);
+  CHECK(a.w == b.w);
+}
+
 TEST_CASE("a frictionless scene has no springs and no spin state, a frictional one has both", "[physics][effects]") {
   gj::ParticleSet g;
   g.resize(2);
