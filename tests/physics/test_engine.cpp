@@ -30,6 +30,21 @@ DemParams::Resolved params(double mu, bool wall = true) {
   p.mu = mu;
   return p.resolve(wall);
 }
+
+// A small jet (D 5 d, L 12 d) and a 9 d target: an impact with contacts within a few thousand steps.
+struct SmallScene {
+  gj::ParticleSet grains;
+  WallInput wall;
+};
+SmallScene small_scene(std::uint64_t seed) {
+  gj::scene::JetSpec js;
+  js.diameter = 5;
+  js.length = 12;
+  js.seed = seed;
+  gj::scene::WallSpec ws;
+  ws.diameter = 9;
+  return {gj::scene::build_jet(js).grains, wall_input(gj::scene::build_wall(ws))};
+}
 }  // namespace
 
 TEST_CASE("cell list and brute force give identical pair lists, also on cell faces", "[physics][neighbor]") {
@@ -124,14 +139,7 @@ TEST_CASE("a jet on the target: nothing passes through, every grain counted once
 TEST_CASE("the same run gives bitwise the same state on 1 and 2 threads", "[physics][determinism]") {
 #ifdef _OPENMP
   // One thread takes the single-pass force loop, two the pair pass and gather (engine_impl.hpp).
-  gj::scene::JetSpec js;
-  js.diameter = 5;
-  js.length = 12;
-  js.seed = 2;
-  const auto jet = gj::scene::build_jet(js);
-  gj::scene::WallSpec ws;
-  ws.diameter = 9;
-  const auto wall = gj::scene::build_wall(ws);
+  const auto scene = small_scene(2);
   for (const double mu : {0.3, 0.0})
     for (const auto integ : {Integrator::ab2, Integrator::vv}) {
       DemParams p;
@@ -140,7 +148,7 @@ TEST_CASE("the same run gives bitwise the same state on 1 and 2 threads", "[phys
       const auto resolved = p.resolve(true);
       auto run = [&](int threads) {
         omp_set_num_threads(threads);
-        Simulation sim(resolved, jet.grains, wall_input(wall), Zone{9.5, -5});
+        Simulation sim(resolved, scene.grains, scene.wall, Zone{9.5, -5});
         for (int k = 0; k < 4000; ++k) sim.step();
         omp_set_num_threads(1);
         return sim.system();
@@ -164,19 +172,12 @@ TEST_CASE("the pair list's skin changes when lists are built, not the trajectory
   // Only pairs in contact carry a force, every pair closer than d is listed whatever the skin,
   // and each particle sums its forces in a fixed order: so the skin (how often the list is
   // rebuilt, how many pairs it holds) cannot change a single bit.
-  gj::scene::JetSpec js;
-  js.diameter = 5;
-  js.length = 12;
-  js.seed = 4;
-  const auto jet = gj::scene::build_jet(js);
-  gj::scene::WallSpec ws;
-  ws.diameter = 9;
-  const auto wall = gj::scene::build_wall(ws);
+  const auto scene = small_scene(4);
   auto run = [&](double skin) {
     DemParams p;
     p.mu = 0.3;
     p.skin = skin;
-    Simulation sim(p.resolve(true), jet.grains, wall_input(wall), Zone{9.5, -5});
+    Simulation sim(p.resolve(true), scene.grains, scene.wall, Zone{9.5, -5});
     for (int k = 0; k < 4000; ++k) sim.step();
     return std::make_pair(sim.system(), sim.list_builds());
   };
