@@ -81,15 +81,9 @@ for np in $RANKS; do
     fi
     wall=$(cat wall.txt)
     # grain-steps from the thermo rows of the log (grains in flight every thermo_every steps)
-    read -r gsteps < <($PY - "lammps-$np.log" <<'PY'
-import re, sys
-txt = open(sys.argv[1]).read()
-head = re.search(r"^\s*Step\s+Time\s+v_in_flight.*$", txt, re.M)
-rows = []
-for line in txt[head.end() + 1:].splitlines():
-    f = line.split()
-    if not f or not re.match(r"^-?\d+$", f[0]): break
-    rows.append((int(f[0]), float(f[2])))
+    read -r gsteps < <(PYTHONPATH="$here/lammps" $PY - "lammps-$np.log" <<'PY'
+import sys, thermo
+rows = [(int(f[0]), float(f[2])) for f in thermo.rows(sys.argv[1])]
 print(sum((s1 - s0) * n1 for (s0, _), (s1, n1) in zip(rows, rows[1:])))
 PY
 )
@@ -135,16 +129,11 @@ PY
 # --- the scene check: scattered grains and kinetic energy in flight over time ----------------------------
 echo
 echo "scene check (LAMMPS 1 rank against demrun's last run): grains scattered, kinetic energy in flight"
-$PY - lammps-1.log traj.h5 "$n_grains" <<'PY' || echo "scene check: no serial LAMMPS log"
-import re, sys
+PYTHONPATH="$here/lammps" $PY - lammps-1.log traj.h5 "$n_grains" <<'PY' || echo "scene check: no serial LAMMPS log"
+import sys
 import h5py, numpy as np
-txt = open(sys.argv[1]).read()
-head = re.search(r"^\s*Step\s+Time\s+v_in_flight.*$", txt, re.M)
-lam = []
-for line in txt[head.end() + 1:].splitlines():
-    f = line.split()
-    if not f or not re.match(r"^-?\d+$", f[0]): break
-    lam.append((float(f[1]), float(f[3]), float(f[4]) + float(f[5])))
+import thermo
+lam = [(float(f[1]), float(f[3]), float(f[4]) + float(f[5])) for f in thermo.rows(sys.argv[1])]
 with h5py.File(sys.argv[2]) as f:
     ts = np.sort(f["scattered/time"][()])
     ke_t = f["observables/kinetic_energy/time"][()]; ke = f["observables/kinetic_energy/value"][()]

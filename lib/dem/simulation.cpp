@@ -75,7 +75,9 @@ Simulation::Simulation(const DemParams::Resolved& params, const ParticleSet& gra
 // near the target has 1e-2). On the standard scene psi0, T_g, sigma_zz and phi near the target
 // differ from the computed run (wake_tol = 0) by no more than runs at 1e-8 and 1e-6 do, which
 // differ from it by chaos alone (README, "Performance"); 1e-3 starts to show (phi at the axis
-// +2 %, T_g -5 %). The cost: 1e-8 computes 60 % more grain-steps than 1e-4.
+// +2 %, T_g -5 %). The cost: to t = 60, 1e-8 computes 48 % of the grain-steps in flight, 1e-4
+// 33 %; over the whole run 1e-8 takes 1.28x the time. In the steady state ~4,200 awake grains
+// are within 15 d of the target and 2,000-4,000 in the disturbed crystal above.
 
 void Simulation::init_wake() {
   const Eigen::Index ng = s_.n_grains;
