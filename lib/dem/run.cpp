@@ -4,6 +4,7 @@
 #include <cmath>
 #include <csignal>
 #include <filesystem>
+#include <stdexcept>
 
 #include "cli/cli.hpp"
 #include "core/error.hpp"
@@ -425,7 +426,11 @@ void run_demrun(const RunOptions& opt, const io::Provenance& prov) {
       if (std::isnan(wake.h_cut) || !std::isfinite(wake.t_cut))
         fail("{}: /checkpoint: wake_h_cut or wake_t_cut is not a number", opt.resume);
     }
-    sim.restore_wake(wake);
+    try {
+      sim.restore_wake(wake);  // after the velocities: the crystal's comes from its grains
+    } catch (const std::invalid_argument& e) {
+      fail("{}: /checkpoint/dormant: {}", opt.resume, e.what());
+    }
     sim.restore(pairs, springs);
     Parameters p = setup_parameters(set);
     p.set("resumed_from", opt.resume);

@@ -171,6 +171,20 @@ void Simulation::restore_wake(const WakeState& w) {
   dormant_list_.clear();
   for (Eigen::Index i = 0; i < s_.n_grains; ++i)
     if (s_.dormant[i]) dormant_list_.push_back(static_cast<std::int32_t>(i));
+  // The crystal's velocity is that of its grains (bitwise: a dormant grain's velocity is never
+  // touched). The constructor could not know it: a resumed system starts from zero velocities.
+  wake_on_ = false;
+  if (!dormant_list_.empty()) {
+    u_rigid_ = s_.v.col(dormant_list_.front());
+    for (const auto i : dormant_list_)
+      if (s_.v.col(i) != u_rigid_)
+        throw std::invalid_argument(fmt::format("restore_wake: dormant grain {} does not move with the crystal", i));
+    speed_ = u_rigid_.norm();
+    if (!(p_.wake_tol > 0 && speed_ > 0))
+      throw std::invalid_argument("restore_wake: dormant grains in a run without a moving crystal");
+    upstream_ = -u_rigid_ / speed_;
+    wake_on_ = true;
+  }
   dormant_exit_ = dormant_exit_time();
 }
 

@@ -73,7 +73,8 @@ class Simulation {
 
   // The dormant crystal (simulation.cpp explains it): which grains are dormant, and the cut
   // h_cut (at time t_cut) upstream of which they lie. A checkpoint stores it; a resume puts it
-  // back before restore().
+  // back after the velocities (the crystal's velocity is read off its grains) and before
+  // restore(). Throws std::invalid_argument when dormant grains do not share one velocity.
   struct WakeState {
     std::vector<char> dormant;  // per grain
     double h_cut = 0, t_cut = 0;

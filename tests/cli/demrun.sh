@@ -72,13 +72,18 @@ assert p['mu'] == 0.3 and p['t_end'] == 0.5 and abs(p['e'] - 0.9) < 1e-12, dict(
 " && ok || bad "config values not used"
 
 # Restart: a run stopped at t = 4 and resumed to t = 8 equals the run that never stopped, bitwise;
-# and 2 threads equal 1 thread.
-"$D" --jet jet.h5 --wall wall.h5 --t-end 8 --virial --progress none -o full.h5 && \
-"$D" --jet jet.h5 --wall wall.h5 --t-end 4 --virial --checkpoint ck.h5 --progress none -o half.h5 && \
+# and 2 threads equal 1 thread. The jet is long enough that part of its crystal is still dormant
+# at the checkpoint, so the resumed crystal (a third of the grains) must move on with the velocity it had.
+"$bin/jetgen" --diameter 4 --length 40 --fill 0.9 --seed 4 -o restart_jet.h5 || exit 1
+"$D" --jet restart_jet.h5 --wall wall.h5 --t-end 8 --virial --progress none -o full.h5 && \
+"$D" --jet restart_jet.h5 --wall wall.h5 --t-end 4 --virial --checkpoint ck.h5 --progress none -o half.h5 && \
 "$D" --resume ck.h5 --t-end 8 --progress none -o resumed.h5 && \
-"$D" --jet jet.h5 --wall wall.h5 --t-end 8 --virial --threads 2 --progress none -o threads.h5 || bad "restart runs failed"
+"$D" --jet restart_jet.h5 --wall wall.h5 --t-end 8 --virial --threads 2 --progress none -o threads.h5 || bad "restart runs failed"
 "$py" - <<'PY' && ok || bad "resumed or 2-thread run differs from the uninterrupted one"
 import h5py, numpy as np
+with h5py.File("ck.h5") as ck:
+    dormant = int(ck["checkpoint/dormant"][()].sum())
+    assert dormant > 100, f"only {dormant} dormant grains at the checkpoint"
 def data(path):
     out = {}
     with h5py.File(path) as f:
