@@ -110,6 +110,7 @@ void Simulation::init_wake() {
     if (eligible[i] && upstream_.dot(s_.x.col(i)) > h_cut_) {
       s_.dormant[i] = 1;
       dormant_list_.push_back(static_cast<std::int32_t>(i));
+      freeze(i);  // v = v_prev = u0, a = a_prev = 0
     }
   dormant_exit_ = dormant_exit_time();
   if (!dormant_list_.empty()) rebuild_list();
@@ -184,6 +185,7 @@ void Simulation::restore_wake(const WakeState& w) {
       throw std::invalid_argument("restore_wake: dormant grains in a run without a moving crystal");
     upstream_ = -u_rigid_ / speed_;
     wake_on_ = true;
+    for (const auto i : dormant_list_) freeze(i);
   }
   dormant_exit_ = dormant_exit_time();
 }
@@ -230,9 +232,9 @@ void Simulation::step() {
                      spin ? s_.w.data() : nullptr, spin ? s_.alpha.data() : nullptr,
                      spin ? s_.alpha_prev.data() : nullptr, x_ref.data(), s_.active.data(), moving,
                      dt, limit, ng, spin};
-  const FrontScan scan_of{*this};
+  const FrontScan scan_of{*this, ab2 ? s_.v_prev.data() : s_.v.data(), static_cast<double>(s_.step + 1) * dt};
   std::int64_t leaving = 0, leaving_dormant = 0;
-  double h_front = -std::numeric_limits<double>::infinity();
+  bool wake = false;
 #pragma omp parallel
   {
     // Local copies: inside the region the shared variables are reached through pointers, which
@@ -241,11 +243,11 @@ void Simulation::step() {
     const FrontScan scan = scan_of;
     bool moved_l = false;
     std::int64_t leaving_l = 0;
-    double front_l = h_front;
+    bool wake_l = false;
     auto update = [&](auto mode) {
 #pragma omp for schedule(static) nowait
       for (std::int64_t m = 0; m < n; ++m)
-        if (loc.update<decltype(mode)::value>(m, moved_l)) scan(m, moving[m], leaving_l, front_l);
+        if (loc.update<decltype(mode)::value>(m, moved_l)) scan(m, moving[m], leaving_l, wake_l);
     };
     if (!ab2)
       update(std::integral_constant<int, 2>{});
@@ -267,10 +269,15 @@ void Simulation::step() {
       moved = moved || moved_l;
       leaving += leaving_l;
       leaving_dormant += leaving_d;
-      h_front = std::max(h_front, front_l);
+      wake = wake || wake_l;
     }
   }
-  if (ab2) s_.has_history = true;
+  if (ab2) {  // the new velocities are in v_prev's storage; a(t) becomes a_prev (Integrate)
+    s_.v.swap(s_.v_prev);
+    s_.a.swap(s_.a_prev);
+    if (spin) s_.alpha.swap(s_.alpha_prev);
+    s_.has_history = true;
+  }
   ++s_.step;
   s_.time = static_cast<double>(s_.step) * dt;
   if (moved) rebuild_list();
@@ -278,16 +285,16 @@ void Simulation::step() {
   if (!ab2) {
     const auto nm = static_cast<std::int64_t>(s_.moving.size());
     const std::int32_t* mv = s_.moving.data();
-#pragma omp parallel for schedule(static) reduction(+ : leaving) reduction(max : h_front)
+#pragma omp parallel for schedule(static) reduction(+ : leaving) reduction(|| : wake)
     for (std::int64_t m = 0; m < nm; ++m) {
       const auto i = mv[m];
       if (!s_.active[i]) continue;
       s_.v.col(i) += 0.5 * dt * s_.a.col(i);
       if (spin && i < ng) s_.w.col(i) += 0.5 * dt * s_.alpha.col(i);
-      scan_of(m, i, leaving, h_front);
+      scan_of(m, i, leaving, wake);
     }
   }
-  post_step(Scan{leaving, leaving_dormant, h_front});
+  post_step(Scan{leaving, leaving_dormant, wake});
   check_guards();
 }
 
@@ -295,13 +302,24 @@ void Simulation::run_until(double t_end) {
   while (s_.time < t_end - 0.5 * p_.dt && in_flight_ > 0) step();
 }
 
-Simulation::FrontScan::FrontScan(const Simulation& sim)
-    : s(sim.s_), r2(sim.zone_.radius * sim.zone_.radius), z_min(sim.zone_.z_min),
+// h_wake: post_step wakes when the front comes within wake_margin / 2 of the cut, which has moved
+// on with the crystal since t_cut.
+Simulation::FrontScan::FrontScan(const Simulation& sim, const double* velocities, double t_next)
+    : x(sim.s_.x.data()), v(velocities), r2(sim.zone_.radius * sim.zone_.radius), z_min(sim.zone_.z_min),
       front(sim.wake_on_ && !sim.dormant_list_.empty()), dv_max(sim.p_.wake_tol * sim.speed_),
-      u(sim.u_rigid_), up(sim.upstream_), moving_grains(static_cast<std::int64_t>(sim.s_.moving_grains)) {}
+      h_wake(sim.h_cut_ - sim.speed_ * (t_next - sim.t_cut_) - 0.5 * sim.p_.wake_margin), u(sim.u_rigid_),
+      up(sim.upstream_), moving_grains(static_cast<std::int64_t>(sim.s_.moving_grains)) {}
 
 void Simulation::post_step(const Scan& scan) {
-  const FrontScan scan_of{*this};
+  const FrontScan scan_of{*this, s_.v.data(), s_.time};
+  // The front, when a wake is due: the highest disturbed awake particle (before scattering: the
+  // grains leaving now were awake in this step).
+  double h_front = -std::numeric_limits<double>::infinity();
+  if (scan.wake)
+    for (std::size_t m = 0; m < s_.moving.size(); ++m) {
+      const auto i = s_.moving[m];
+      if (s_.active[i] && scan_of.disturbed(static_cast<std::int64_t>(m), i)) h_front = std::max(h_front, scan_of.height(i));
+    }
   if (scan.leaving + scan.leaving_dormant > 0) {
     std::vector<std::int32_t> leaving;
     if (scan.leaving > 0)
@@ -312,8 +330,7 @@ void Simulation::post_step(const Scan& scan) {
         if (scan_of.leaves(i)) leaving.push_back(i);
     scatter(leaving);
   }
-  const bool front = wake_on_ && !dormant_list_.empty();
-  if (front && scan.h_front > h_cut_ - speed_ * (s_.time - t_cut_) - 0.5 * p_.wake_margin) wake(scan.h_front);
+  if (scan.wake && wake_on_ && !dormant_list_.empty()) wake(h_front);
 }
 
 void Simulation::scatter(std::vector<std::int32_t>& leaving) {
@@ -328,11 +345,20 @@ void Simulation::scatter(std::vector<std::int32_t>& leaving) {
     }
     --in_flight_;
     scattered_.push_back({i, s_.time, s_.x.col(i), s_.v.col(i)});
+    freeze(i);
   }
   if (from_dormant)
     dormant_list_.erase(std::remove_if(dormant_list_.begin(), dormant_list_.end(),
                                        [&](std::int32_t i) { return !s_.active[i]; }),
                         dormant_list_.end());
+}
+
+// A particle no step updates any more (scattered, dormant) must read the same in both buffers
+// of each pair that step() swaps.
+void Simulation::freeze(Eigen::Index i) {
+  s_.v_prev.col(i) = s_.v.col(i);
+  s_.a_prev.col(i) = s_.a.col(i);
+  if (s_.has_spin) s_.alpha_prev.col(i) = s_.alpha.col(i);
 }
 
 void Simulation::check_guards() const {
@@ -427,7 +453,10 @@ void Simulation::restore(const std::vector<std::array<std::int32_t, 2>>& pairs,
   s_.pair_force.setZero(3, static_cast<Eigen::Index>(pairs.size()));
   if (s_.has_spin) s_.pair_torque.setZero(3, static_cast<Eigen::Index>(pairs.size()));
   in_flight_ = 0;
-  for (Eigen::Index i = 0; i < s_.n_grains; ++i) in_flight_ += s_.active[i] != 0;
+  for (Eigen::Index i = 0; i < s_.n_grains; ++i) {
+    in_flight_ += s_.active[i] != 0;
+    if (!s_.active[i]) freeze(i);
+  }
   rebuild_list();  // forces and accelerations come from the checkpoint: no recompute
 }
 

@@ -92,15 +92,18 @@ class Simulation {
   void init_wake();
   void wake(double h_front);
   [[nodiscard]] double dormant_exit_time() const;
-  // What the end of a step found: grains leaving the zone (awake, dormant) and the front.
+  // What the end of a step found: grains leaving the zone (awake, dormant), and whether the front
+  // has come near enough to the cut for a wake.
   struct Scan {
     std::int64_t leaving = 0, leaving_dormant = 0;
-    double h_front = -std::numeric_limits<double>::infinity();
+    bool wake = false;
   };
   // One integration step of awake particle m (an entry of System::moving); mode 0: AB2, 1: its
-  // first step (explicit Euler), 2: the first half of velocity Verlet. Sets `moved` when the
-  // particle is more than half the skin from its reference position. Returns whether the
-  // particle was active (and, for AB2, is at the end of its step: post_step's scan follows).
+  // first step (explicit Euler), 2: the first half of velocity Verlet. AB2 and Euler write the new
+  // velocity into v_prev's storage (v(t - dt) is no longer needed) and step() then swaps v with
+  // v_prev, a with a_prev and alpha with alpha_prev: no copies. Sets `moved` when the particle is
+  // more than half the skin from its reference position. Returns whether the particle was active
+  // (and, for AB2, is at the end of its step: post_step's scan follows).
   struct Integrate {
     double *x, *v, *a, *v_prev, *a_prev, *w, *alpha, *alpha_prev;
     const double* x_ref;
@@ -119,17 +122,13 @@ class Simulation {
         const double vc = v[o + c], ac = a[o + c];
         if constexpr (Mode == 0) {
           x[o + c] += dt * (1.5 * vc - 0.5 * v_prev[o + c]);
-          v[o + c] = vc + dt * (1.5 * ac - 0.5 * a_prev[o + c]);
+          v_prev[o + c] = vc + dt * (1.5 * ac - 0.5 * a_prev[o + c]);  // v(t + dt), swapped in
         } else if constexpr (Mode == 1) {
           x[o + c] += dt * vc;
-          v[o + c] = vc + dt * ac;
+          v_prev[o + c] = vc + dt * ac;
         } else {
           v[o + c] = vc + 0.5 * dt * ac;
           x[o + c] += dt * v[o + c];
-        }
-        if constexpr (Mode != 2) {
-          v_prev[o + c] = vc;
-          a_prev[o + c] = ac;
         }
         const double dx = x[o + c] - x_ref[o + c];
         d2 += dx * dx;
@@ -140,35 +139,42 @@ class Simulation {
           if constexpr (Mode == 0) w[o + c] += dt * (1.5 * al - 0.5 * alpha_prev[o + c]);
           if constexpr (Mode == 1) w[o + c] += dt * al;
           if constexpr (Mode == 2) w[o + c] += 0.5 * dt * al;
-          if constexpr (Mode != 2) alpha_prev[o + c] = al;
         }
       if (d2 > limit) moved = true;
       return Mode != 2;
     }
   };
   // The scan itself, per awake particle i (entry m of System::moving) at the end of a step:
-  // whether it leaves the zone, and the disturbance front (a wall particle is always disturbed).
+  // whether it leaves the zone, and whether it is a disturbed particle (a wall particle, or a grain
+  // off the crystal's velocity by more than wake_tol) beyond h_wake, the height at which the
+  // front calls for a wake at the end of this step. Only particles that near the cut are tested
+  // for disturbance; the front itself is found again, exactly, only when a wake is due
+  // (post_step). `v` is where the step's new velocities are (AB2: still in v_prev's storage).
   struct FrontScan {
-    explicit FrontScan(const Simulation& sim);
-    const System& s;
+    FrontScan(const Simulation& sim, const double* velocities, double t_next);
+    const double* x;
+    const double* v;
     double r2, z_min;
     bool front;
-    double dv_max;
+    double dv_max, h_wake;
     Eigen::Vector3d u, up;
     std::int64_t moving_grains;
     [[nodiscard]] bool leaves(Eigen::Index i) const {
-      const double x = s.x(0, i), y = s.x(1, i);
-      return x * x + y * y > r2 || s.x(2, i) < z_min;
+      const double px = x[3 * i], py = x[3 * i + 1];
+      return px * px + py * py > r2 || x[3 * i + 2] < z_min;
     }
-    [[gnu::always_inline]] void operator()(std::int64_t m, Eigen::Index i, std::int64_t& leaving, double& h_front) const {
-      const bool grain = m < moving_grains;
-      if (grain) leaving += leaves(i);
-      if (front && (!grain || (s.v.col(i) - u).cwiseAbs().maxCoeff() > dv_max))
-        h_front = std::max(h_front, up.dot(s.x.col(i)));
+    [[nodiscard]] double height(Eigen::Index i) const { return up.dot(Eigen::Map<const Eigen::Vector3d>(x + 3 * i)); }
+    [[nodiscard]] bool disturbed(std::int64_t m, Eigen::Index i) const {
+      return m >= moving_grains || (Eigen::Map<const Eigen::Vector3d>(v + 3 * i) - u).cwiseAbs().maxCoeff() > dv_max;
+    }
+    [[gnu::always_inline]] void operator()(std::int64_t m, Eigen::Index i, std::int64_t& leaving, bool& wake) const {
+      if (m < moving_grains) leaving += leaves(i);
+      if (front && height(i) > h_wake && disturbed(m, i)) wake = true;
     }
   };
   void post_step(const Scan& scan);  // scattering, then any wake the front calls for
   void scatter(std::vector<std::int32_t>& leaving);
+  void freeze(Eigen::Index i);
   void check_guards() const;
 
   DemParams::Resolved p_;
