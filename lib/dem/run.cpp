@@ -4,12 +4,14 @@
 #include <cmath>
 #include <csignal>
 #include <filesystem>
+#include <memory>
 #include <stdexcept>
 
 #include "cli/cli.hpp"
 #include "core/error.hpp"
 #include "dem/progress.hpp"
 #include "dem/simulation.hpp"
+#include "io/background.hpp"
 #include "scene/wall.hpp"
 
 namespace gj::dem {
@@ -93,45 +95,87 @@ class TrajectoryWriter {
     sc_vel_ = h5::Appendable(sc, "velocity", {3}, h5::Storage::f64, h5::native_type<double>(), false, 1024);
   }
 
+  // The frame is copied here (a few milliseconds) and written by the background thread while
+  // the run steps on; drain() waits for it.
   void frame(const Simulation& sim) {
     const System& s = sim.system();
-    const std::int64_t st = s.step;
-    const double t = s.time;
+    auto f = std::make_shared<Frame>();
+    f->step = s.step;
+    f->time = s.time;
     const Eigen::Index ng = s.n_grains;
-    pos_.append(st, t, s.x.leftCols(ng).eval().data());
-    vel_.append(st, t, s.v.leftCols(ng).eval().data());
-    if (s.has_spin) spin_.append(st, t, s.w.leftCols(ng).eval().data());
-    state_.append(st, t, s.state.data());
-    if (virial_) vir_.append(st, t, grain_virial(s).data());
-    if (s.n_wall) {
-      wpos_.append(st, t, s.x.rightCols(s.n_wall).eval().data());
-      wvel_.append(st, t, s.v.rightCols(s.n_wall).eval().data());
-    }
-    const double ke = sim.grain_kinetic_energy(), wke = sim.wall_kinetic_energy();
-    const std::int64_t contacts = s.contacts, flight = sim.in_flight();
-    ke_.append(st, t, &ke);
-    wke_.append(st, t, &wke);
-    contacts_.append(st, t, &contacts);
-    overlap_.append(st, t, &s.max_overlap);
-    force_.append(st, t, s.target_force.data());
-    flight_.append(st, t, &flight);
+    f->x = s.x.leftCols(ng);
+    f->v = s.v.leftCols(ng);
+    if (s.has_spin) f->w = s.w.leftCols(ng);
+    f->state = s.state;
+    if (virial_) f->virial = grain_virial(s);
+    f->wall_x = s.x.rightCols(s.n_wall);
+    f->wall_v = s.v.rightCols(s.n_wall);
+    f->ke = sim.grain_kinetic_energy();
+    f->wke = sim.wall_kinetic_energy();
+    f->contacts = s.contacts;
+    f->flight = sim.in_flight();
+    f->max_overlap = s.max_overlap;
+    f->target_force = s.target_force;
+    f->spin = s.has_spin;
+    bg_.submit([this, f] { write(*f); });
   }
 
-  void scattered(const std::vector<ScatterRecord>& recs) {
-    for (const auto& r : recs) {
-      sc_id_.append(&r.id);
-      sc_time_.append(&r.time);
-      sc_pos_.append(r.position.data());
-      sc_vel_.append(r.velocity.data());
-    }
+  void scattered(std::vector<ScatterRecord>&& recs) {
+    if (recs.empty()) return;
+    auto r = std::make_shared<std::vector<ScatterRecord>>(std::move(recs));
+    bg_.submit([this, r] {
+      h5::quiet();
+      for (const auto& rec : *r) {
+        sc_id_.append(&rec.id);
+        sc_time_.append(&rec.time);
+        sc_pos_.append(rec.position.data());
+        sc_vel_.append(rec.velocity.data());
+      }
+    });
   }
+
+  // Waits until everything handed over is in the file (before anyone else touches it); rethrows
+  // a failed write.
+  void drain() { bg_.drain(); }
 
  private:
+  struct Frame {
+    std::int64_t step = 0, contacts = 0, flight = 0;
+    double time = 0, ke = 0, wke = 0, max_overlap = 0;
+    Eigen::Matrix3Xd x, v, w, wall_x, wall_v;
+    Eigen::Matrix<double, 9, Eigen::Dynamic> virial;
+    std::vector<std::int8_t> state;
+    Eigen::Vector3d target_force;
+    bool spin = false;
+  };
+
+  void write(const Frame& f) {
+    h5::quiet();  // (on the background thread)
+    const std::int64_t st = f.step;
+    const double t = f.time;
+    pos_.append(st, t, f.x.data());
+    vel_.append(st, t, f.v.data());
+    if (f.spin) spin_.append(st, t, f.w.data());
+    state_.append(st, t, f.state.data());
+    if (virial_) vir_.append(st, t, f.virial.data());
+    if (f.wall_x.cols() > 0) {
+      wpos_.append(st, t, f.wall_x.data());
+      wvel_.append(st, t, f.wall_v.data());
+    }
+    ke_.append(st, t, &f.ke);
+    wke_.append(st, t, &f.wke);
+    contacts_.append(st, t, &f.contacts);
+    overlap_.append(st, t, &f.max_overlap);
+    force_.append(st, t, f.target_force.data());
+    flight_.append(st, t, &f.flight);
+  }
+
   io::OutputFile& out_;
   bool virial_;
   io::TimeElement pos_, vel_, spin_, state_, vir_, wpos_, wvel_;
   io::TimeElement ke_, wke_, contacts_, overlap_, force_, flight_;
   h5::Appendable sc_id_, sc_time_, sc_pos_, sc_vel_;
+  io::Background bg_;  // last: stopped (drained) before the elements it writes to go
 };
 
 // --- checkpoints -------------------------------------------------------------------------------
@@ -465,7 +509,10 @@ void run_demrun(const RunOptions& opt, const io::Provenance& prov) {
       const System& s = sim.system();
       writer->scattered(sim.take_scattered());
       if (s.step % set.frame_every == 0) writer->frame(sim);
-      if (ck_every && s.step % ck_every == 0) write_checkpoint(opt.checkpoint, out, sim, prov);
+      if (ck_every && s.step % ck_every == 0) {
+        writer->drain();
+        write_checkpoint(opt.checkpoint, out, sim, prov);
+      }
       progress.update(s.step, s.time, sim.in_flight(), sim.in_flight());
       awake_steps += static_cast<double>(sim.in_flight() - sim.dormant_count());
       if (const int sig = g_signal.load()) {
@@ -481,8 +528,10 @@ void run_demrun(const RunOptions& opt, const io::Provenance& prov) {
   const bool guard = !finished && g_signal.load() == 0;
   // The checkpoint holds the frames on the frame grid only, so that a resumed run writes the
   // same frames as one that never stopped; the output also gets the final state as a frame.
+  writer->drain();
   if (!opt.checkpoint.empty() && !guard) write_checkpoint(opt.checkpoint, out, sim, prov);
   if (s.step % set.frame_every != 0) writer->frame(sim);
+  writer->drain();
   h5::write_attr(out.root(), "finished", static_cast<std::int64_t>(finished));
   h5::write_attr(out.root(), "stop_reason", finished ? std::string(sim.in_flight() ? "t_end" : "no grain in flight") : stop);
   writer.reset();

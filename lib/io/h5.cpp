@@ -38,7 +38,8 @@ namespace {
 }  // namespace
 
 void quiet() {
-  static const bool done = [] {
+  // Per thread: a thread-safe HDF5 (Debian's) keeps an error stack and its printer per thread.
+  thread_local const bool done = [] {
     H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
     return true;
   }();

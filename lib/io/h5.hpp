@@ -39,7 +39,8 @@ class Handle {
   hid_t id_ = H5I_INVALID_HID;
 };
 
-// Silence HDF5's own error stack printing once per process (we report our own one-line errors).
+// Silence HDF5's own error stack printing (we report our own one-line errors); once per thread
+// that calls HDF5, since a thread-safe build keeps the setting per thread.
 void quiet();
 
 // Why the last HDF5 call failed, from its error stack, for messages: the system's words where a
