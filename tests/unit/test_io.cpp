@@ -1,13 +1,16 @@
 // The H5MD file layer: round trips, provenance chaining, atomic output, refusing bad files.
 #include <catch2/catch.hpp>
 
+#include <atomic>
 #include <filesystem>
+#include <thread>
 #include <fstream>
 
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include "core/error.hpp"
+#include "io/background.hpp"
 #include "io/h5md.hpp"
 #include "scene/jet.hpp"
 #include "scene/wall.hpp"
@@ -220,4 +223,35 @@ TEST_CASE("wall topology round trip", "[io]") {
   CHECK(w.links == ref.links);
   CHECK(w.rest_length == ref.rest_length);
   CHECK(w.params.real("diameter") == 6);
+}
+
+// demrun's frame writer thread: tasks run in order and all of them before drain() returns; a
+// failing task stops the queue (what follows is dropped) and its error surfaces on the caller's
+// thread, once, from drain() or the next submit().
+TEST_CASE("io::Background runs tasks in order and hands failures back", "[unit][io]") {
+  std::vector<int> done;
+  {
+    gj::io::Background bg(2);
+    for (int k = 0; k < 50; ++k) bg.submit([&done, k] { done.push_back(k); });
+    bg.drain();
+    REQUIRE(done.size() == 50);
+    for (int k = 0; k < 50; ++k) CHECK(done[k] == k);
+
+    std::atomic<bool> go{false};
+    bg.submit([&go] {
+      while (!go.load()) std::this_thread::yield();  // fails only once the next task is queued
+      throw InputError("disk full");
+    });
+    bg.submit([&done] { done.push_back(-1); });
+    go.store(true);
+    CHECK_THROWS_WITH(bg.drain(), "disk full");
+    CHECK(done.size() == 50);  // the task after the failure did not run
+    bg.drain();                // the error was handed over once
+    bg.submit([&done] { done.push_back(50); });
+    bg.drain();
+    CHECK(done.back() == 50);  // the queue runs again after the caller has seen the error
+    bg.submit([] { throw InputError("second"); });
+    // The destructor drains without throwing (the error is dropped).
+  }
+  CHECK(done.size() == 51);
 }
