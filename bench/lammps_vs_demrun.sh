@@ -7,10 +7,13 @@
 # bench/lammps/h5_to_data.py converts jetgen's and wallgen's files to a LAMMPS data file.
 # demrun runs through bench/demrun_standard.sh (with --dt 0.002, so both make exactly STEPS steps).
 #
-# Prints one table: median wall time over REPEAT runs (of the whole process, for both programs), grain-steps per second (grains in flight
-# summed over steps: demrun's from /scattered, LAMMPS's from its thermo output), the speed ratio
-# against LAMMPS on one core, threads or MPI ranks, peak memory (max RSS; the sum over MPI ranks)
-# and per grain; then the issue's targets, and the scene check: grains scattered by each program
+# The programs take turns: REPEAT rounds, each running demrun (every THREADS) and then LAMMPS
+# (every RANKS) once, so that a slow spell of this shared machine hits both, and every ratio is
+# also taken within a round. Prints one table: median wall time over the rounds (of the whole
+# process, for both programs), grain-steps per second (grains in flight summed over steps:
+# demrun's from /scattered, LAMMPS's from its thermo output), the speed ratio against LAMMPS on
+# one core (the median of the ratios within rounds), threads or MPI ranks, peak memory (max RSS;
+# the sum over MPI ranks) and per grain; then the issue's targets, and the scene check: grains scattered by each program
 # at common times (LAMMPS: fix evaporate's count; demrun: /scattered) and the kinetic energy in
 # flight, so a LAMMPS input that drifted from the scene shows.
 #
@@ -30,7 +33,6 @@ DT=0.002
 PY=/usr/bin/python3
 T_END=$($PY -c "print($STEPS * $DT)")
 command -v /usr/bin/time >/dev/null || die "needs /usr/bin/time (apt-get install time)"
-median() { sort -g | awk '{a[NR]=$1} END {print a[int((NR+1)/2)]}'; }
 
 # --- LAMMPS, installed if missing --------------------------------------------------------------------
 if ! command -v "$LMP" >/dev/null; then
@@ -51,79 +53,90 @@ fi
 lmp_version=$(grep -m1 "Large-scale Atomic" <<<"$lmp_help" | sed 's/^.*Simulator - /LAMMPS /' || true)
 lmp_version=${lmp_version:-LAMMPS}
 
-# --- demrun (bench/demrun_standard.sh, which also makes jet.h5 and wall.h5 in WORK) ----------------
-rm -f "$WORK/demrun.tsv"; touch "$WORK/demrun.tsv"
-echo "== demrun (bench/demrun_standard.sh, --dt $DT, $STEPS steps) =="
-WORK=$WORK BIN=$BIN T_END=$T_END DT=$DT REPEAT=$REPEAT THREADS=$THREADS FRAME_DT=$FRAME_DT \
-  TSV=$WORK/demrun.tsv bash "$here/demrun_standard.sh"
-cd "$WORK"
-read -r n_grains n_wall n_links r_tar < <($PY "$here/lammps/h5_to_data.py" jet.h5 wall.h5 -o standard.data)
-rzone=$($PY -c "print($r_tar + 5)")
-
-# --- LAMMPS --------------------------------------------------------------------------------------------
-echo "== $lmp_version: $n_grains grains, $n_wall wall particles, $n_links links, zone r < $rzone =="
-: > lammps.tsv
-for np in $RANKS; do
-  if [ "$np" != 1 ] && [ -z "$mpi" ]; then echo "LAMMPS: no MPI (lmp -h shows none, or no mpirun): skip $np ranks"; continue; fi
-  walls=(); mems=(); rates=()
-  for r in $(seq "$REPEAT"); do
-    rm -f mem.*
-    cmd=("$LMP" -in "$here/lammps/in.standard" -log "lammps-$np.log" -screen none
-         -var data standard.data -var steps "$STEPS" -var rzone "$rzone")
-    # the whole process's wall time, as for demrun (LAMMPS's own "Loop time" leaves out reading
-    # the data file and setting up); each rank under its own /usr/bin/time for its max RSS
-    if [ "$np" = 1 ]; then
-      /usr/bin/time -f "%e" -o wall.txt /usr/bin/time -f "%M" -o mem.0 "${cmd[@]}" >/dev/null
-    else
-      OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMPI_MCA_rmaps_base_oversubscribe=1 \
-        /usr/bin/time -f "%e" -o wall.txt \
-        mpirun -np "$np" sh -c '/usr/bin/time -f "%M" -o mem.${OMPI_COMM_WORLD_RANK:-$$} "$@"' sh "${cmd[@]}" >/dev/null
-    fi
-    wall=$(cat wall.txt)
-    # grain-steps from the thermo rows of the log (grains in flight every thermo_every steps)
-    read -r gsteps < <(PYTHONPATH="$here/lammps" $PY - "lammps-$np.log" <<'PY'
+# --- the rounds: demrun (bench/demrun_standard.sh, which also makes jet.h5 and wall.h5 in WORK),
+# then LAMMPS on the same grains and wall ------------------------------------------------------------
+run_lammps() {  # ROUND RANKS: one LAMMPS run, one row "round ranks wall_s grain_steps_per_s peak_KiB" in lammps.tsv
+  local round=$1 np=$2 wall gsteps
+  rm -f mem.*
+  cmd=("$LMP" -in "$here/lammps/in.standard" -log "lammps-$np.log" -screen none
+       -var data standard.data -var steps "$STEPS" -var rzone "$rzone")
+  # the whole process's wall time, as for demrun (LAMMPS's own "Loop time" leaves out reading
+  # the data file and setting up); each rank under its own /usr/bin/time for its max RSS
+  if [ "$np" = 1 ]; then
+    /usr/bin/time -f "%e" -o wall.txt /usr/bin/time -f "%M" -o mem.0 "${cmd[@]}" >/dev/null
+  else
+    OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMPI_MCA_rmaps_base_oversubscribe=1 \
+      /usr/bin/time -f "%e" -o wall.txt \
+      mpirun -np "$np" sh -c '/usr/bin/time -f "%M" -o mem.${OMPI_COMM_WORLD_RANK:-$$} "$@"' sh "${cmd[@]}" >/dev/null
+  fi
+  wall=$(cat wall.txt)
+  # grain-steps from the thermo rows of the log (grains in flight every thermo_every steps)
+  read -r gsteps < <(PYTHONPATH="$here/lammps" $PY - "lammps-$np.log" <<'PY'
 import sys, thermo
 rows = [(int(f[0]), float(f[2])) for f in thermo.rows(sys.argv[1])]
 print(sum((s1 - s0) * n1 for (s0, _), (s1, n1) in zip(rows, rows[1:])))
 PY
 )
-    walls+=("$wall"); mems+=("$(cat mem.* | awk '{s+=$1} END {print s}')")
-    rates+=("$($PY -c "print($gsteps / $wall)")")
+  printf "%s\t%s\t%s\t%s\t%s\n" "$round" "$np" "$wall" "$($PY -c "print($gsteps / $wall)")" \
+    "$(cat mem.* | awk '{s+=$1} END {print s}')" >> lammps.tsv
+  echo "LAMMPS, $np rank(s): $wall s"
+}
+: > "$WORK/demrun.tsv"; : > "$WORK/lammps.tsv"
+for round in $(seq "$REPEAT"); do
+  echo "== round $round of $REPEAT: demrun (bench/demrun_standard.sh, --dt $DT, $STEPS steps), then LAMMPS =="
+  : > "$WORK/round.tsv"
+  WORK=$WORK BIN=$BIN T_END=$T_END DT=$DT REPEAT=1 THREADS=$THREADS FRAME_DT=$FRAME_DT \
+    TSV=$WORK/round.tsv bash "$here/demrun_standard.sh"
+  sed "s/^/$round\t/" "$WORK/round.tsv" >> "$WORK/demrun.tsv"
+  cd "$WORK"
+  if [ "$round" = 1 ]; then
+    read -r n_grains n_wall n_links r_tar < <($PY "$here/lammps/h5_to_data.py" jet.h5 wall.h5 -o standard.data)
+    rzone=$($PY -c "print($r_tar + 5)")
+    echo "$lmp_version: $n_grains grains, $n_wall wall particles, $n_links links, zone r < $rzone"
+  fi
+  for np in $RANKS; do
+    if [ "$np" != 1 ] && [ -z "$mpi" ]; then echo "LAMMPS: no MPI (lmp -h shows none, or no mpirun): skip $np ranks"; continue; fi
+    run_lammps "$round" "$np"
   done
-  printf "%s\t%s\t%s\t%s\n" "$np" "$(printf "%s\n" "${walls[@]}" | median)" \
-    "$(printf "%s\n" "${rates[@]}" | median)" "$(printf "%s\n" "${mems[@]}" | sort -g | tail -1)" >> lammps.tsv
 done
 
 # --- the table ----------------------------------------------------------------------------------------
 echo
-echo "standard scene, $STEPS steps (dt = $DT, t_end = $T_END), $n_grains grains; $(nproc) cores, $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | xargs); medians of $REPEAT"
+echo "standard scene, $STEPS steps (dt = $DT, t_end = $T_END), $n_grains grains; $(nproc) cores, $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | xargs); medians of $REPEAT rounds"
 $PY - "$n_grains" <<'PY'
 import sys
+from statistics import median
 n = int(sys.argv[1])
-rows = []
+runs = {}  # (program, parallel) -> {round: (wall, rate, mem)}
 for line in open("lammps.tsv"):
-    np_, wall, rate, mem = line.split()
-    rows.append(("LAMMPS", f"{np_} rank" + ("s" if np_ != "1" else ""), float(wall), float(rate), float(mem)))
+    rnd, np_, wall, rate, mem = line.split()
+    runs.setdefault(("LAMMPS", f"{np_} rank" + ("s" if np_ != "1" else "")), {})[rnd] = (float(wall), float(rate), float(mem))
 for line in open("demrun.tsv"):
-    t, wall, rate, mem, _ = line.split()
-    rows.append(("demrun", f"{t} thread" + ("s" if t != "1" else ""), float(wall), float(rate), float(mem)))
-ref = next((r[2] for r in rows if r[0] == "LAMMPS" and r[1] == "1 rank"), None)
+    rnd, t, wall, rate, mem, _ = line.split()
+    runs.setdefault(("demrun", f"{t} thread" + ("s" if t != "1" else "")), {})[rnd] = (float(wall), float(rate), float(mem))
+def ratio(num, den):  # the median over rounds of num's wall time / den's, both from the same round
+    a, b = runs.get(num, {}), runs.get(den, {})
+    both = [a[r][0] / b[r][0] for r in a if r in b]
+    return median(both) if both else None
+l1 = ("LAMMPS", "1 rank")
 print(f"{'program':<8} {'parallel':<10} {'wall_s':>9} {'grain_steps/s':>14} {'x_vs_LAMMPS_1':>14} {'peak_MiB':>9} {'KiB/grain':>10}")
-for prog, par, wall, rate, mem in rows:
-    ratio = f"{ref / wall:.2f}" if ref else "-"
-    print(f"{prog:<8} {par:<10} {wall:>9.2f} {rate:>14.4g} {ratio:>14} {mem / 1024:>9.1f} {mem / n:>10.2f}")
-d = {(r[0], r[1]): r for r in rows}
-d1, d2, l1 = d.get(("demrun", "1 thread")), d.get(("demrun", "2 threads")), d.get(("LAMMPS", "1 rank"))
+for key, by_round in runs.items():
+    wall = median(v[0] for v in by_round.values()); rate = median(v[1] for v in by_round.values())
+    mem = max(v[2] for v in by_round.values())
+    x = ratio(l1, key)
+    print(f"{key[0]:<8} {key[1]:<10} {wall:>9.2f} {rate:>14.4g} {f'{x:.2f}' if x else '-':>14} {mem / 1024:>9.1f} {mem / n:>10.2f}")
+d1, d2 = ("demrun", "1 thread"), ("demrun", "2 threads")
 print()
-if d1 and l1:
-    x = l1[2] / d1[2]
+x = ratio(l1, d1)
+if x:
     print(f"target: demrun 1 thread >= 3x LAMMPS 1 core: {x:.2f}x ({'met' if x >= 3 else 'NOT met'})")
-if d1 and d2:
-    x = d1[2] / d2[2]
+x = ratio(d1, d2)
+if x:
     print(f"target: demrun 2 threads >= 1.8x 1 thread: {x:.2f}x ({'met' if x >= 1.8 else 'NOT met'})")
-if d1 and l1:
-    print(f"target: peak memory per grain no worse than LAMMPS: demrun {d1[4] / n:.2f} KiB, LAMMPS {l1[4] / n:.2f} KiB "
-          f"({'met' if d1[4] <= l1[4] else 'NOT met'})")
+if d1 in runs and l1 in runs:
+    m1, ml = max(v[2] for v in runs[d1].values()), max(v[2] for v in runs[l1].values())
+    print(f"target: peak memory per grain no worse than LAMMPS: demrun {m1 / n:.2f} KiB, LAMMPS {ml / n:.2f} KiB "
+          f"({'met' if m1 <= ml else 'NOT met'})")
 PY
 
 # --- the scene check: scattered grains and kinetic energy in flight over time ----------------------------

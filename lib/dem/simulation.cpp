@@ -354,11 +354,17 @@ void Simulation::scatter(std::vector<std::int32_t>& leaving) {
 }
 
 // A particle no step updates any more (scattered, dormant) must read the same in both buffers
-// of each pair that step() swaps.
+// of each pair that step() swaps: its velocity in both, and no acceleration (a dormant grain has
+// none; a scattered grain that is still listed until the next build gets zero from the force
+// pass).
 void Simulation::freeze(Eigen::Index i) {
   s_.v_prev.col(i) = s_.v.col(i);
-  s_.a_prev.col(i) = s_.a.col(i);
-  if (s_.has_spin) s_.alpha_prev.col(i) = s_.alpha.col(i);
+  s_.a.col(i).setZero();
+  s_.a_prev.col(i).setZero();
+  if (s_.has_spin) {
+    s_.alpha.col(i).setZero();
+    s_.alpha_prev.col(i).setZero();
+  }
 }
 
 void Simulation::check_guards() const {
