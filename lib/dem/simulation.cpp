@@ -285,13 +285,14 @@ void Simulation::step() {
   if (!ab2) {
     const auto nm = static_cast<std::int64_t>(s_.moving.size());
     const std::int32_t* mv = s_.moving.data();
+    const FrontScan vv_scan{*this, s_.v.data(), s_.time};  // (the list, hence moving, may be new)
 #pragma omp parallel for schedule(static) reduction(+ : leaving) reduction(|| : wake)
     for (std::int64_t m = 0; m < nm; ++m) {
       const auto i = mv[m];
       if (!s_.active[i]) continue;
       s_.v.col(i) += 0.5 * dt * s_.a.col(i);
       if (spin && i < ng) s_.w.col(i) += 0.5 * dt * s_.alpha.col(i);
-      scan_of(m, i, leaving, wake);
+      vv_scan(m, i, leaving, wake);
     }
   }
   post_step(Scan{leaving, leaving_dormant, wake});
