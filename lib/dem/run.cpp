@@ -117,26 +117,28 @@ class TrajectoryWriter {
     f->max_overlap = s.max_overlap;
     f->target_force = s.target_force;
     f->spin = s.has_spin;
-    bg_.submit([this, f] { write(*f); });
+    auto r = take_scattered();
+    bg_.submit([this, f, r] {
+      write(*r);
+      write(*f);
+    });
   }
 
+  // Scattering records wait here and go with the next frame (or drain()): one task per frame,
+  // so the queue never fills while a frame is being compressed.
   void scattered(std::vector<ScatterRecord>&& recs) {
-    if (recs.empty()) return;
-    auto r = std::make_shared<std::vector<ScatterRecord>>(std::move(recs));
-    bg_.submit([this, r] {
-      h5::quiet();
-      for (const auto& rec : *r) {
-        sc_id_.append(&rec.id);
-        sc_time_.append(&rec.time);
-        sc_pos_.append(rec.position.data());
-        sc_vel_.append(rec.velocity.data());
-      }
-    });
+    pending_.insert(pending_.end(), recs.begin(), recs.end());
   }
 
   // Waits until everything handed over is in the file (before anyone else touches it); rethrows
   // a failed write.
-  void drain() { bg_.drain(); }
+  void drain() {
+    if (!pending_.empty()) {
+      auto r = take_scattered();
+      bg_.submit([this, r] { write(*r); });
+    }
+    bg_.drain();
+  }
 
  private:
   struct Frame {
@@ -149,8 +151,25 @@ class TrajectoryWriter {
     bool spin = false;
   };
 
+  std::shared_ptr<std::vector<ScatterRecord>> take_scattered() {
+    auto r = std::make_shared<std::vector<ScatterRecord>>();
+    r->swap(pending_);
+    return r;
+  }
+
+  // (on the background thread)
+  void write(const std::vector<ScatterRecord>& recs) {
+    h5::quiet();
+    for (const auto& rec : recs) {
+      sc_id_.append(&rec.id);
+      sc_time_.append(&rec.time);
+      sc_pos_.append(rec.position.data());
+      sc_vel_.append(rec.velocity.data());
+    }
+  }
+
   void write(const Frame& f) {
-    h5::quiet();  // (on the background thread)
+    h5::quiet();
     const std::int64_t st = f.step;
     const double t = f.time;
     pos_.append(st, t, f.x.data());
@@ -175,6 +194,7 @@ class TrajectoryWriter {
   io::TimeElement pos_, vel_, spin_, state_, vir_, wpos_, wvel_;
   io::TimeElement ke_, wke_, contacts_, overlap_, force_, flight_;
   h5::Appendable sc_id_, sc_time_, sc_pos_, sc_vel_;
+  std::vector<ScatterRecord> pending_;  // scattered since the last frame (stepping thread)
   io::Background bg_;  // last: stopped (drained) before the elements it writes to go
 };
 
