@@ -56,7 +56,7 @@ lmp_version=${lmp_version:-LAMMPS}
 # --- the rounds: demrun (bench/demrun_standard.sh, which also makes jet.h5 and wall.h5 in WORK),
 # then LAMMPS on the same grains and wall ------------------------------------------------------------
 run_lammps() {  # ROUND RANKS: one LAMMPS run, one row "round ranks wall_s grain_steps_per_s peak_KiB" in lammps.tsv
-  local round=$1 np=$2 wall gsteps
+  local round=$1 np=$2 wall gsteps cmd
   rm -f mem.*
   cmd=("$LMP" -in "$here/lammps/in.standard" -log "lammps-$np.log" -screen none
        -var data standard.data -var steps "$STEPS" -var rzone "$rzone")

@@ -47,8 +47,8 @@ void Background::submit(std::function<void()> task) {
 
 void Background::drain() {
   std::unique_lock lock(mutex_);
-  idle_.wait(lock, [&] { return (queue_.empty() && !busy_) || error_; });
-  if (error_) idle_.wait(lock, [&] { return !busy_; });
+  // (a failure empties the queue, so this also returns once a task has failed)
+  idle_.wait(lock, [&] { return queue_.empty() && !busy_; });
   rethrow_locked(lock);
 }
 
