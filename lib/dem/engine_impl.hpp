@@ -120,15 +120,14 @@ class Engine final : public ForceEngine {
   // opposite sign, its torque as it is). Rows are visited in ascending i and every partner j > i,
   // so each particle receives its reverse pairs in ascending slot order and before its own row:
   // a_p = (own sum + reverse sum) / m is bitwise what the parallel pass and gather give.
+  // Precondition: a and alpha of every listed particle are zero. The integration step zeroes
+  // each particle's storage for the next acceleration as it reads the last one (Simulation::
+  // Integrate), so no separate pass over the awake particles is needed here.
   void pairs_serial(System& sys, double dt) const {
     const View s(sys);
     const Eigen::Index ng = s.n_grains;
     const std::int32_t* moving = sys.moving.data();
     const std::size_t n_moving = sys.moving.size(), n_moving_grains = sys.moving_grains;
-    for (std::size_t m = 0; m < n_moving; ++m) {
-      col(s.a, moving[m]).setZero();
-      if constexpr (Law::needs_spin) col(s.alpha, moving[m]).setZero();
-    }
     std::int64_t contacts = 0;
     double max_overlap = 0;
     ContactForce c;

@@ -101,7 +101,9 @@ class Simulation {
   // One integration step of awake particle m (an entry of System::moving); mode 0: AB2, 1: its
   // first step (explicit Euler), 2: the first half of velocity Verlet. AB2 and Euler write the new
   // velocity into v_prev's storage (v(t - dt) is no longer needed) and step() then swaps v with
-  // v_prev, a with a_prev and alpha with alpha_prev: no copies. Sets `moved` when the particle is
+  // v_prev, a with a_prev and alpha with alpha_prev: no copies. The storage that will receive the
+  // next acceleration (a_prev and alpha_prev before the swap; a and alpha in velocity Verlet) is
+  // zeroed once read: the one-thread force pass sums into it. Sets `moved` when the particle is
   // more than half the skin from its reference position. Returns whether the particle was active
   // (and, for AB2, is at the end of its step: post_step's scan follows).
   struct Integrate {
@@ -123,12 +125,15 @@ class Simulation {
         if constexpr (Mode == 0) {
           x[o + c] += dt * (1.5 * vc - 0.5 * v_prev[o + c]);
           v_prev[o + c] = vc + dt * (1.5 * ac - 0.5 * a_prev[o + c]);  // v(t + dt), swapped in
+          a_prev[o + c] = 0;  // becomes a, which the force pass sums into
         } else if constexpr (Mode == 1) {
           x[o + c] += dt * vc;
           v_prev[o + c] = vc + dt * ac;
+          a_prev[o + c] = 0;
         } else {
           v[o + c] = vc + 0.5 * dt * ac;
           x[o + c] += dt * v[o + c];
+          a[o + c] = 0;
         }
         const double dx = x[o + c] - x_ref[o + c];
         d2 += dx * dx;
@@ -139,6 +144,7 @@ class Simulation {
           if constexpr (Mode == 0) w[o + c] += dt * (1.5 * al - 0.5 * alpha_prev[o + c]);
           if constexpr (Mode == 1) w[o + c] += dt * al;
           if constexpr (Mode == 2) w[o + c] += 0.5 * dt * al;
+          (Mode == 2 ? alpha : alpha_prev)[o + c] = 0;
         }
       if (d2 > limit) moved = true;
       return Mode != 2;
