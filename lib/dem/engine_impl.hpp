@@ -4,8 +4,8 @@
 // 1. Pairs: for each awake grain i and listed partner j (grain or wall particle) in contact, the
 //    contact law gives the force on i (and the torque), stored per pair slot; i gets the sum of
 //    its own pairs, j the opposite forces, each particle summing them in slot order. One thread
-//    does it in one pass (pairs_serial), several in a pair pass and a gather (pairs_parallel),
-//    bitwise the same.
+//    does it in one pass (pairs_serial), several in one pass each over a range of rows and a
+//    gather for the particles whose pairs span two ranges (pairs_parallel), bitwise the same.
 // 2. Wall: each link once, then per wall particle its tether and links in a fixed order.
 #include <algorithm>
 
@@ -41,7 +41,7 @@ class Engine final : public ForceEngine {
     threads = omp_get_max_threads();
 #endif
     if (threads > 1)
-      pairs_parallel(s, dt);
+      pairs_parallel(s, dt, threads);
     else
       pairs_serial(s, dt);
 
@@ -157,51 +157,111 @@ class Engine final : public ForceEngine {
     sys.max_overlap = max_overlap;
   }
 
-  // Several threads:
-  // 1. Pair pass, parallel over the awake grains i: each pair's force on i (and torque) is stored
-  //    in its slot and added to i's own sum in slot order (slots apart hold zeros).
-  // 2. Gather, parallel over the awake particles: each sums the pairs where it is the partner,
-  //    with the opposite force, in slot order, and adds its own sum, so the result is bitwise the
-  //    same for any number of threads and Newton's third law holds exactly.
-  void pairs_parallel(System& sys, double step_dt) const {
+  // Several threads. Thread c of T owns the rows of a contiguous range c of the awake grains
+  // (equal counts), visited in ascending order as with one thread:
+  // 1. Pair pass: each pair's force on i (and torque) is stored in its slot and added to i's own
+  //    sum. The opposite force goes straight to the partner j, as with one thread, when j is
+  //    "direct": every pair in which j is the partner, and j's own row, lie in range c, so one
+  //    thread adds them in slot order and j's row finishes it, a_j = (own + reverse) / m. Most
+  //    grains are direct; the others (partners on both sides of a range boundary) and the wall
+  //    keep their own sum in a.
+  // 2. Gather, over those others only: each sums the pairs where it is the partner, with the
+  //    opposite force, in slot order, and adds its own sum.
+  // Either way the result is bitwise the one-thread result, and Newton's third law holds exactly.
+  struct Split {
+    std::int64_t version = -1;          // System::list_version it was made for
+    int chunks = 0;
+    std::vector<std::int64_t> rows;      // range c: entries rows[c] .. rows[c+1] of System::moving
+    std::vector<char> direct;            // per particle (see above)
+    std::vector<std::int32_t> gathered;  // the awake particles that are not direct
+  };
+  void update_split(const System& sys, int chunks) {
+    Split& sp = split_;
+    if (sp.version == sys.list_version && sp.chunks == chunks) return;
+    sp.version = sys.list_version;
+    sp.chunks = chunks;
+    const auto& L = sys.list;
+    const auto n_rows = static_cast<std::int64_t>(sys.moving_grains);
+    sp.rows.resize(chunks + 1);
+    std::vector<std::int32_t> first_slot(chunks + 1);  // rows ascend, so each range's slots are contiguous
+    for (int c = 0; c <= chunks; ++c) {
+      sp.rows[c] = n_rows * c / chunks;
+      first_slot[c] = sp.rows[c] < n_rows ? L.start[sys.moving[sp.rows[c]]] : static_cast<std::int32_t>(L.size());
+    }
+    auto chunk_of_slot = [&](std::int32_t k) {
+      int c = 0;
+      while (k >= first_slot[c + 1]) ++c;
+      return c;
+    };
+    sp.direct.assign(sys.size(), 0);
+    sp.gathered.clear();
+    for (int c = 0; c < chunks; ++c)
+      for (auto m = sp.rows[c]; m < sp.rows[c + 1]; ++m) {
+        const auto p = sys.moving[m];
+        const auto r0 = L.rstart[p], r1 = L.rstart[p + 1];
+        const bool direct = r0 == r1 || (chunk_of_slot(L.rslot[r0]) == c && chunk_of_slot(L.rslot[r1 - 1]) == c);
+        sp.direct[p] = direct;
+        if (!direct) sp.gathered.push_back(p);
+      }
+    for (auto m = sys.moving_grains; m < sys.moving.size(); ++m) sp.gathered.push_back(sys.moving[m]);  // the wall
+  }
+
+  void pairs_parallel(System& sys, double step_dt, int threads) {
+    update_split(sys, threads);
     const View shared(sys);
     const Eigen::Index ng = sys.n_grains;
-    // Only the awake particles (System::moving: grains in flight, then the wall) are visited.
     const std::int32_t* moving = sys.moving.data();
-    const auto n_moving = static_cast<std::int64_t>(sys.moving.size());
-    const auto n_moving_grains = static_cast<std::int64_t>(sys.moving_grains);
+    const char* direct_of = split_.direct.data();
+    const std::int64_t* rows = split_.rows.data();
+    const int chunks = split_.chunks;
+    const std::int32_t* gathered = split_.gathered.data();
+    const auto n_gathered = static_cast<std::int64_t>(split_.gathered.size());
     std::int64_t contacts = 0;
     double max_overlap = 0;
-    // Both passes split the awake particles the same way (static: contiguous, equal counts),
-    // so each thread finds in its cache the data it wrote the pass before, as does the
-    // integration loop (simulation.cpp).
-#pragma omp parallel
+#pragma omp parallel reduction(+ : contacts) reduction(max : max_overlap)
     {
       // Private copies: a store through the char flags may alias anything shared.
       const View s = shared;
       const double dt = step_dt;
-#pragma omp for schedule(static) reduction(+ : contacts) reduction(max : max_overlap)
-      for (std::int64_t m = 0; m < n_moving_grains; ++m) {
-        const Eigen::Index i = moving[m];
-        const bool ai = s.active[i];
-        const Vec3 x_i = col(s.x, i);
-        Vec3 f_i = Vec3::Zero(), t_i = Vec3::Zero();  // the sum over i's own pairs, in slot order
-        ContactForce c;
-        for (auto k = s.start[i]; k < s.start[i + 1]; ++k) {
-          if (!contact(s, i, ai, x_i, k, s.partner[k], dt, c)) continue;
-          f_i += c.force;
-          if constexpr (Law::needs_spin) t_i += c.torque;
-          ++contacts;
-          max_overlap = std::max(max_overlap, c.overlap);
+      const char* direct = direct_of;
+      int team = 1, me = 0;
+#ifdef _OPENMP
+      team = omp_get_num_threads();
+      me = omp_get_thread_num();
+#endif
+      ContactForce c;
+      for (int ch = me; ch < chunks; ch += team)
+        for (auto m = rows[ch]; m < rows[ch + 1]; ++m) {
+          const Eigen::Index i = moving[m];
+          const bool ai = s.active[i];
+          const Vec3 x_i = col(s.x, i);
+          Vec3 f_i = Vec3::Zero(), t_i = Vec3::Zero();  // the sum over i's own pairs, in slot order
+          for (auto k = s.start[i]; k < s.start[i + 1]; ++k) {
+            const auto j = s.partner[k];
+            if (!contact(s, i, ai, x_i, k, j, dt, c)) continue;
+            f_i += c.force;
+            if (direct[j]) {  // (only grains are direct)
+              col(s.a, j) -= c.force;
+              if constexpr (Law::needs_spin) col(s.alpha, j) += c.torque;
+            }
+            if constexpr (Law::needs_spin) t_i += c.torque;
+            ++contacts;
+            max_overlap = std::max(max_overlap, c.overlap);
+          }
+          if (direct[i]) {  // every reverse pair has arrived
+            col(s.a, i) = (f_i + col(s.a, i)) / kMass;
+            if constexpr (Law::needs_spin) col(s.alpha, i) = (t_i + col(s.alpha, i)) / kInertia;
+          } else {  // the own sum for now: the gather adds the reverse pairs and divides by m
+            col(s.a, i) = f_i;
+            if constexpr (Law::needs_spin) col(s.alpha, i) = t_i;
+          }
         }
-        col(s.a, i) = f_i;  // the own sum for now: the gather adds the reverse pairs and divides by m
-        if constexpr (Law::needs_spin) col(s.alpha, i) = t_i;
-      }
-      // (implicit barrier) Every slot holds its force now. Slots apart hold zeros: summing them
-      // costs less than a branch would.
-#pragma omp for schedule(static)
-      for (std::int64_t mp = 0; mp < n_moving; ++mp) {
-        const Eigen::Index p = moving[mp];
+#pragma omp barrier
+      // Every slot holds its force now. Slots apart hold zeros: summing them costs less than a
+      // branch would.
+#pragma omp for schedule(static) nowait
+      for (std::int64_t g = 0; g < n_gathered; ++g) {
+        const Eigen::Index p = gathered[g];
         const bool grain = p < ng;
         Vec3 f = Vec3::Zero(), t = Vec3::Zero();
         for (auto m = s.rstart[p]; m < s.rstart[p + 1]; ++m) {
@@ -216,6 +276,7 @@ class Engine final : public ForceEngine {
     }
     sys.contacts = contacts;
     sys.max_overlap = max_overlap;
+    sys.gathered = n_gathered;
   }
 
   void wall_forces(System& s) {
@@ -246,6 +307,7 @@ class Engine final : public ForceEngine {
   }
 
   Eigen::Matrix3Xd link_force_;  // scratch: the force on links[k][0] of each link
+  Split split_;                   // pairs_parallel's ranges, remade with the list
   Law law_;
   Tether tether_;
   Link link_;

@@ -206,6 +206,7 @@ void Simulation::rebuild_list() {
   s_.pair_force = remap(map, s_.pair_force);
   if (s_.has_spin) s_.pair_torque = remap(map, s_.pair_torque);
   s_.list = std::move(next);
+  ++s_.list_version;
   ++builds_;
 }
 
@@ -233,8 +234,7 @@ void Simulation::step() {
                      spin ? s_.alpha_prev.data() : nullptr, x_ref.data(), s_.active.data(), moving,
                      dt, limit, ng, spin};
   const FrontScan scan_of{*this, ab2 ? s_.v_prev.data() : s_.v.data(), static_cast<double>(s_.step + 1) * dt};
-  std::int64_t leaving = 0, leaving_dormant = 0;
-  bool wake = false;
+  Scan found;
 #pragma omp parallel
   {
     // Local copies: inside the region the shared variables are reached through pointers, which
@@ -242,7 +242,7 @@ void Simulation::step() {
     const Integrate loc = in;
     const FrontScan scan = scan_of;
     bool moved_l = false;
-    std::int64_t leaving_l = 0;
+    std::vector<std::int32_t> leaving_l;  // (allocates only when a grain leaves)
     bool wake_l = false;
     auto update = [&](auto mode) {
 #pragma omp for schedule(static) nowait
@@ -257,19 +257,17 @@ void Simulation::step() {
       update(std::integral_constant<int, 0>{});
     // Bitwise what the integrator would do with v = v_prev = u0 and a = 0. Dormant grains can
     // leave too (a jet that misses the target, or flies sideways), but not before dormant_exit_.
-    std::int64_t leaving_d = 0;
     const Eigen::Vector3d dxd = dx_dormant;
 #pragma omp for schedule(static) nowait
     for (std::int64_t m = 0; m < nd; ++m) {
       Eigen::Map<Eigen::Vector3d>(loc.x + 3 * static_cast<std::int64_t>(dormant[m])) += dxd;
-      if (check_dormant) leaving_d += scan.leaves(dormant[m]);
+      if (check_dormant && scan.leaves(dormant[m])) leaving_l.push_back(dormant[m]);
     }
 #pragma omp critical
     {
       moved = moved || moved_l;
-      leaving += leaving_l;
-      leaving_dormant += leaving_d;
-      wake = wake || wake_l;
+      found.leaving.insert(found.leaving.end(), leaving_l.begin(), leaving_l.end());
+      found.wake = found.wake || wake_l;
     }
   }
   if (ab2) {  // the new velocities are in v_prev's storage; a(t) becomes a_prev (Integrate)
@@ -286,16 +284,26 @@ void Simulation::step() {
     const auto nm = static_cast<std::int64_t>(s_.moving.size());
     const std::int32_t* mv = s_.moving.data();
     const FrontScan vv_scan{*this, s_.v.data(), s_.time};  // (the list, hence moving, may be new)
-#pragma omp parallel for schedule(static) reduction(+ : leaving) reduction(|| : wake)
-    for (std::int64_t m = 0; m < nm; ++m) {
-      const auto i = mv[m];
-      if (!s_.active[i]) continue;
-      s_.v.col(i) += 0.5 * dt * s_.a.col(i);
-      if (spin && i < ng) s_.w.col(i) += 0.5 * dt * s_.alpha.col(i);
-      vv_scan(m, i, leaving, wake);
+#pragma omp parallel
+    {
+      std::vector<std::int32_t> leaving_l;
+      bool wake_l = false;
+#pragma omp for schedule(static) nowait
+      for (std::int64_t m = 0; m < nm; ++m) {
+        const auto i = mv[m];
+        if (!s_.active[i]) continue;
+        s_.v.col(i) += 0.5 * dt * s_.a.col(i);
+        if (spin && i < ng) s_.w.col(i) += 0.5 * dt * s_.alpha.col(i);
+        vv_scan(m, i, leaving_l, wake_l);
+      }
+#pragma omp critical
+      {
+        found.leaving.insert(found.leaving.end(), leaving_l.begin(), leaving_l.end());
+        found.wake = found.wake || wake_l;
+      }
     }
   }
-  post_step(Scan{leaving, leaving_dormant, wake});
+  post_step(found);
   check_guards();
 }
 
@@ -311,7 +319,7 @@ Simulation::FrontScan::FrontScan(const Simulation& sim, const double* velocities
       h_wake(sim.h_cut_ - sim.speed_ * (t_next - sim.t_cut_) - 0.5 * sim.p_.wake_margin), u(sim.u_rigid_),
       up(sim.upstream_), moving_grains(static_cast<std::int64_t>(sim.s_.moving_grains)) {}
 
-void Simulation::post_step(const Scan& scan) {
+void Simulation::post_step(Scan& scan) {
   const FrontScan scan_of{*this, s_.v.data(), s_.time};
   // The front, when a wake is due: the highest disturbed awake particle (before scattering: the
   // grains leaving now were awake in this step).
@@ -321,16 +329,7 @@ void Simulation::post_step(const Scan& scan) {
       const auto i = s_.moving[m];
       if (s_.active[i] && scan_of.disturbed(static_cast<std::int64_t>(m), i)) h_front = std::max(h_front, scan_of.height(i));
     }
-  if (scan.leaving + scan.leaving_dormant > 0) {
-    std::vector<std::int32_t> leaving;
-    if (scan.leaving > 0)
-      for (std::size_t m = 0; m < s_.moving_grains; ++m)
-        if (s_.active[s_.moving[m]] && scan_of.leaves(s_.moving[m])) leaving.push_back(s_.moving[m]);
-    if (scan.leaving_dormant > 0)
-      for (const auto i : dormant_list_)
-        if (scan_of.leaves(i)) leaving.push_back(i);
-    scatter(leaving);
-  }
+  if (!scan.leaving.empty()) scatter(scan.leaving);
   if (scan.wake && wake_on_ && !dormant_list_.empty()) wake(h_front);
 }
 
@@ -454,6 +453,7 @@ void Simulation::restore(const std::vector<std::array<std::int32_t, 2>>& pairs,
     std::copy_n(springs.begin() + static_cast<std::ptrdiff_t>(m * h), h, hist.begin() + static_cast<std::ptrdiff_t>(k * h));
   }
   s_.list = std::move(old);
+  ++s_.list_version;
   s_.history = std::move(hist);
   s_.touching.assign(pairs.size(), 1);  // the checkpointed pairs were in contact
   // Their forces are recomputed by the next step; until then no slot may hold a stale one.

@@ -92,10 +92,10 @@ class Simulation {
   void init_wake();
   void wake(double h_front);
   [[nodiscard]] double dormant_exit_time() const;
-  // What the end of a step found: grains leaving the zone (awake, dormant), and whether the front
-  // has come near enough to the cut for a wake.
+  // What the end of a step found: the grains leaving the zone (awake or dormant, in no particular
+  // order), and whether the front has come near enough to the cut for a wake.
   struct Scan {
-    std::int64_t leaving = 0, leaving_dormant = 0;
+    std::vector<std::int32_t> leaving;
     bool wake = false;
   };
   // One integration step of awake particle m (an entry of System::moving); mode 0: AB2, 1: its
@@ -173,12 +173,13 @@ class Simulation {
     [[nodiscard]] bool disturbed(std::int64_t m, Eigen::Index i) const {
       return m >= moving_grains || (Eigen::Map<const Eigen::Vector3d>(v + 3 * i) - u).cwiseAbs().maxCoeff() > dv_max;
     }
-    [[gnu::always_inline]] void operator()(std::int64_t m, Eigen::Index i, std::int64_t& leaving, bool& wake) const {
-      if (m < moving_grains) leaving += leaves(i);
+    [[gnu::always_inline]] void operator()(std::int64_t m, Eigen::Index i, std::vector<std::int32_t>& leaving,
+                                           bool& wake) const {
+      if (m < moving_grains && leaves(i)) leaving.push_back(static_cast<std::int32_t>(i));
       if (front && height(i) > h_wake && disturbed(m, i)) wake = true;
     }
   };
-  void post_step(const Scan& scan);  // scattering, then any wake the front calls for
+  void post_step(Scan& scan);  // scattering, then any wake the front calls for
   void scatter(std::vector<std::int32_t>& leaving);
   void freeze(Eigen::Index i);
   void check_guards() const;

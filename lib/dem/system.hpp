@@ -44,6 +44,7 @@ struct System {
   Eigen::Matrix3Xd pair_force;        // force on i of each listed pair (zero when apart)
   Eigen::Matrix3Xd pair_torque;       // torque on i (= on j) of each pair (has_spin only)
   std::vector<char> touching;         // per pair slot: in contact at the last force computation
+  std::int64_t list_version = 0;      // changes whenever `list` (hence `moving`) is replaced
 
   std::int64_t step = 0;
   double time = 0;
@@ -52,6 +53,7 @@ struct System {
   // Per-step diagnostics from the force computation.
   std::int64_t contacts = 0;
   double max_overlap = 0;
+  std::int64_t gathered = 0;  // several threads: awake particles summed from their slots (engine_impl.hpp)
   Eigen::Vector3d target_force = Eigen::Vector3d::Zero();  // force of the grains on the wall
 
   [[nodiscard]] Eigen::Index size() const { return n_grains + n_wall; }

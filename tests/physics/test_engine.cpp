@@ -138,7 +138,8 @@ TEST_CASE("a jet on the target: nothing passes through, every grain counted once
 
 TEST_CASE("the same run gives bitwise the same state on 1 and 2 threads", "[physics][determinism]") {
 #ifdef _OPENMP
-  // One thread takes the single-pass force loop, two the pair pass and gather (engine_impl.hpp).
+  // One thread takes the single-pass force loop, two and three the pair pass (partners summed at
+  // once where one thread owns all their pairs) and the gather for the others (engine_impl.hpp).
   const auto scene = small_scene(2);
   for (const double mu : {0.3, 0.0})
     for (const auto integ : {Integrator::ab2, Integrator::vv}) {
@@ -153,15 +154,21 @@ TEST_CASE("the same run gives bitwise the same state on 1 and 2 threads", "[phys
         omp_set_num_threads(1);
         return sim.system();
       };
-      const auto a = run(1), b = run(2);
-      INFO("mu = " << mu << (integ == Integrator::ab2 ? ", ab2" : ", vv"));
-      REQUIRE(a.contacts > 0);
-      CHECK(a.x == b.x);
-      CHECK(a.v == b.v);
-      CHECK(a.a == b.a);
-      CHECK(a.w == b.w);
-      CHECK(a.history == b.history);
-      CHECK(a.pair_force == b.pair_force);
+      const auto a = run(1);
+      for (const int threads : {2, 3}) {
+        const auto b = run(threads);
+        INFO("mu = " << mu << (integ == Integrator::ab2 ? ", ab2" : ", vv") << ", " << threads << " threads");
+        REQUIRE(a.contacts > 0);
+        // both paths were taken: grains gathered from their slots, and grains summed at once
+        CHECK(b.gathered > b.n_wall);
+        CHECK(b.gathered < static_cast<std::int64_t>(b.moving.size()));
+        CHECK(a.x == b.x);
+        CHECK(a.v == b.v);
+        CHECK(a.a == b.a);
+        CHECK(a.w == b.w);
+        CHECK(a.history == b.history);
+        CHECK(a.pair_force == b.pair_force);
+      }
     }
 #else
   SUCCEED("built without OpenMP: one thread only");
