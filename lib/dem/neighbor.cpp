@@ -147,25 +147,35 @@ PairList build_cell_list(const Eigen::Matrix3Xd& x, const std::vector<std::int32
     buffers.resize(threads);  // implicit barrier
     const std::int64_t m0 = grains_end * t / threads, m1 = grains_end * (t + 1) / threads;
     auto& out = buffers[t];
-    out.reserve(static_cast<std::size_t>(m1 - m0) * 8);
+    // Every candidate is written and kept (the length advances) only when it is a partner: no
+    // branch on the comparisons, which half the candidates (j < i) fail at random.
+    out.resize(static_cast<std::size_t>(m1 - m0) * 8 + 64);
+    std::size_t len = 0;
+    const double* px = x.data();
     for (std::int64_t m = m0; m < m1; ++m) {
       const auto i = members[m];
-      const Eigen::Vector3d xi = x.col(i);
-      const std::size_t row = out.size();
+      const double xi0 = px[3 * i], xi1 = px[3 * i + 1], xi2 = px[3 * i + 2];
+      const std::size_t row = len;
       const std::int64_t ci[3] = {coord(i, 0), coord(i, 1), coord(i, 2)};
       for (std::int64_t cz = std::max<std::int64_t>(ci[2] - 1, 0); cz <= std::min(ci[2] + 1, dims[2] - 1); ++cz)
         for (std::int64_t cy = std::max<std::int64_t>(ci[1] - 1, 0); cy <= std::min(ci[1] + 1, dims[1] - 1); ++cy) {
           const auto x0 = cell_index(std::max<std::int64_t>(ci[0] - 1, 0), cy, cz);
           const auto x1 = cell_index(std::min(ci[0] + 1, dims[0] - 1), cy, cz);
           // the cells of one row of x are contiguous: one range of members
-          for (auto k = cell_start[x0]; k < cell_start[x1 + 1]; ++k) {
+          const auto k0 = cell_start[x0], k1 = cell_start[x1 + 1];
+          if (len + static_cast<std::size_t>(k1 - k0) > out.size()) out.resize(2 * out.size() + static_cast<std::size_t>(k1 - k0));
+          std::int32_t* dst = out.data();
+          for (auto k = k0; k < k1; ++k) {
             const std::int32_t j = in_cell[k];
-            if (j > i && (xi - x.col(j)).squaredNorm() < c2) out.push_back(j);
+            const double d0 = xi0 - px[3 * j], d1 = xi1 - px[3 * j + 1], d2 = xi2 - px[3 * j + 2];
+            dst[len] = j;
+            len += static_cast<std::size_t>((j > i) & (d0 * d0 + d1 * d1 + d2 * d2 < c2));
           }
         }
-      std::sort(out.begin() + static_cast<std::ptrdiff_t>(row), out.end());
-      count[m] = static_cast<std::int32_t>(out.size() - row);
+      std::sort(out.begin() + static_cast<std::ptrdiff_t>(row), out.begin() + static_cast<std::ptrdiff_t>(len));
+      count[m] = static_cast<std::int32_t>(len - row);
     }
+    out.resize(len);
   }
 
   list.start.assign(n + 1, 0);
