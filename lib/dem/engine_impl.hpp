@@ -155,6 +155,7 @@ class Engine final : public ForceEngine {
       col(s.a, moving[m]) = (Vec3::Zero() + col(s.a, moving[m])) / kMass;
     sys.contacts = contacts;
     sys.max_overlap = max_overlap;
+    sys.gathered = 0;
   }
 
   // Several threads. Thread c of T owns the rows of a contiguous range c of the awake grains
