@@ -557,10 +557,13 @@ void run_demrun(const RunOptions& opt, const io::Provenance& prov) {
   writer.reset();
   out.commit();
   progress.finish(s.step, s.time, sim.in_flight(), finished ? "done" : "stopped");
-  if (pmode != Progress::Mode::none && set.params.wake_tol > 0 && progress.grain_steps() > 0)
-    std::fprintf(stderr, "%s: dormant crystal (--wake-tol %g): %.1f%% of the grain-steps in flight computed, %lld wakes, %lld pair-list builds\n",
-                 prov.tool.c_str(), set.params.wake_tol, 100 * awake_steps / progress.grain_steps(),
-                 static_cast<long long>(sim.wakes()), static_cast<long long>(sim.list_builds()));
+  if (pmode != Progress::Mode::none) {
+    std::string how = fmt::format("{} pair-list builds", sim.list_builds());
+    if (set.params.wake_tol > 0 && progress.grain_steps() > 0)
+      how = fmt::format("dormant crystal (--wake-tol {:g}): {:.1f}% of the grain-steps in flight computed, {} wakes; {}",
+                        set.params.wake_tol, 100 * awake_steps / progress.grain_steps(), sim.wakes(), how);
+    std::fprintf(stderr, "%s: %s\n", prov.tool.c_str(), how.c_str());
+  }
   if (!finished) {
     std::string where = fmt::format("frames so far in {}", opt.output);
     if (!opt.checkpoint.empty())
