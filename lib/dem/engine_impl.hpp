@@ -7,12 +7,18 @@
 //    does it in one pass (pairs_serial), several in one pass each over a range of rows and a
 //    gather for the particles whose pairs span two ranges (pairs_parallel), bitwise the same.
 // 2. Wall: each link once, then per wall particle its tether and links in a fixed order.
+// With several threads, the step's integration can run in the same region, each thread
+// integrating its own ranges first (step_and_compute).
 #include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <span>
 
 #ifdef _OPENMP
 #include <omp.h>
 #endif
 
+#include "dem/balance.hpp"
 #include "dem/engine.hpp"
 #include "dem/kernels.hpp"
 
@@ -31,30 +37,77 @@ class Engine final : public ForceEngine {
   [[nodiscard]] bool needs_spin() const override { return Law::needs_spin; }
 
   void compute(System& s, double dt) override {
+    prepare(s);
+    const int threads = max_threads();
+    if (threads > 1) {
+      pairs_parallel(s, dt, threads, nullptr);
+    } else {
+      pairs_serial(s, dt);
+      wall_serial(s);
+    }
+    add_gravity(s);
+  }
+
+  void step_and_compute(System& s, double dt, StepWork& work) override {
+    prepare(s);
+    pairs_parallel(s, dt, max_threads(), &work);
+    add_gravity(s);
+  }
+
+  void integrate(System& s, StepWork& work) override {
+    const int threads = max_threads();
+    const auto n_rows = static_cast<std::int64_t>(s.moving_grains), n_moving = static_cast<std::int64_t>(s.moving.size());
+    if (threads == 1) {
+      work.integrate(0, n_moving, 0);
+      work.dormant(0, 1);
+      return;
+    }
+    const bool current = split_.version == s.list_version && split_.chunks == threads;
+    if (!current) equal_cuts_ = equal_rows(n_rows, threads);
+    const std::int64_t* cuts = current ? split_.rows.data() : equal_cuts_.data();
+    double* busy = current ? split_.busy.data() : nullptr;
+    using Clock = std::chrono::steady_clock;
+#pragma omp parallel
+    {
+      int team = 1, me = 0;
+#ifdef _OPENMP
+      team = omp_get_num_threads();
+      me = omp_get_thread_num();
+#endif
+      for (int ch = me; ch < threads; ch += team) {
+        const auto t0 = Clock::now();
+        work.integrate(cuts[ch], cuts[ch + 1], me);
+        if (ch == 0) work.integrate(n_rows, n_moving, me);  // the wall
+        if (busy) busy[ch] += std::chrono::duration<double>(Clock::now() - t0).count();
+      }
+      work.dormant(me, team);
+    }
+  }
+
+ private:
+  static int max_threads() {
+#ifdef _OPENMP
+    return omp_get_max_threads();
+#else
+    return 1;
+#endif
+  }
+  void prepare(System& s) {
     const auto n_pairs = static_cast<Eigen::Index>(s.list.size());
     if (s.pair_force.cols() != n_pairs) s.pair_force.setZero(3, n_pairs);
     if constexpr (Law::needs_spin)
       if (s.pair_torque.cols() != n_pairs) s.pair_torque.setZero(3, n_pairs);
     if (static_cast<Eigen::Index>(s.touching.size()) != n_pairs) s.touching.assign(n_pairs, 0);
-    int threads = 1;
-#ifdef _OPENMP
-    threads = omp_get_max_threads();
-#endif
-    if (threads > 1)
-      pairs_parallel(s, dt, threads);
-    else
-      pairs_serial(s, dt);
-
-    // Gravity acts on the grains only (the target is held by its tethers).
+    link_force_.resize(3, static_cast<Eigen::Index>(s.wall.links.size()));
+    wall_hit_.resize(3, s.n_wall);
+  }
+  // Gravity acts on the grains only (the target is held by its tethers).
+  void add_gravity(System& s) const {
     if (gravity_.squaredNorm() > 0)
       for (std::size_t m = 0; m < s.moving_grains; ++m)
         if (s.active[s.moving[m]]) s.a.col(s.moving[m]) += gravity_;
-
-    s.target_force.setZero();
-    if (s.n_wall > 0) wall_forces(s);
   }
 
- private:
   // Plain pointers to the arrays of a System, taken once per pass. A store through the char
   // flags may alias anything, so the data pointers inside System and its vectors would be
   // reloaded after each one; local copies are not.
@@ -158,67 +211,161 @@ class Engine final : public ForceEngine {
     sys.gathered = 0;
   }
 
-  // Several threads. Thread c of T owns the rows of a contiguous range c of the awake grains
-  // (equal counts), visited in ascending order as with one thread:
+  // Several threads. Thread c of T owns the rows of a contiguous range c of the awake grains,
+  // visited in ascending order as with one thread:
   // 1. Pair pass: each pair's force on i (and torque) is stored in its slot and added to i's own
   //    sum. The opposite force goes straight to the partner j, as with one thread, when j is
   //    "direct": every pair in which j is the partner, and j's own row, lie in range c, so one
   //    thread adds them in slot order and j's row finishes it, a_j = (own + reverse) / m. Most
   //    grains are direct; the others (partners on both sides of a range boundary) and the wall
-  //    keep their own sum in a.
+  //    keep their own sum in a. The wall's links are computed alongside.
   // 2. Gather, over those others only: each sums the pairs where it is the partner, with the
-  //    opposite force, in slot order, and adds its own sum.
-  // Either way the result is bitwise the one-thread result, and Newton's third law holds exactly.
+  //    opposite force, in slot order, and adds its own sum; a wall particle then its tether and
+  //    links, as wall_serial does.
+  // Either way the result is bitwise the one-thread result, and Newton's third law holds exactly,
+  // wherever the ranges are cut. They are cut anew with each pair list, for equal time: each
+  // range's work is timed, and the next cuts are placed by those times (dem/balance.hpp).
+  //
+  // With a StepWork (step_and_compute), each thread first integrates the particles of its own
+  // ranges (range 0 the wall first), in ascending order, telling how far it has come, and goes
+  // on to its rows. A row needs the new state of its partners only, all of them later grains
+  // or wall particles: a row waits only where it reaches a particle of another range that may
+  // not be integrated yet (Split::waits). Those are the first grains above the cut, which
+  // their thread integrates first.
+  struct Wait {
+    std::int64_t m;     // the entry of System::moving at whose row the wait is due
+    int range;          // the range whose integration it waits for (chunks: the wall)
+    std::int64_t need;  // how many of its entries must be integrated (the wall: 1, all)
+  };
   struct Split {
     std::int64_t version = -1;          // System::list_version it was made for
     int chunks = 0;
     std::vector<std::int64_t> rows;      // range c: entries rows[c] .. rows[c+1] of System::moving
+    std::vector<std::int32_t> first;     // range c: the grains with indices in [first[c], first[c+1])
+    std::vector<double> busy;            // seconds spent on each range since the split
+    std::vector<std::vector<Wait>> waits;  // per range, ascending m
     std::vector<char> direct;            // per particle (see above)
-    std::vector<std::int32_t> gathered;  // the awake particles that are not direct
+    // Per range, the awake particles that are not direct and are gathered by its thread: its own
+    // grains, and the wall particles most of whose pairs are its rows (their slots are then in
+    // that thread's cache).
+    std::vector<std::vector<std::int32_t>> gathered;
+    std::int64_t n_gathered = 0;
   };
   void update_split(const System& sys, int chunks) {
     Split& sp = split_;
     if (sp.version == sys.list_version && sp.chunks == chunks) return;
-    sp.version = sys.list_version;
-    sp.chunks = chunks;
     const auto& L = sys.list;
     const auto n_rows = static_cast<std::int64_t>(sys.moving_grains);
-    sp.rows.resize(chunks + 1);
-    std::vector<std::int32_t> first_slot(chunks + 1);  // rows ascend, so each range's slots are contiguous
-    for (int c = 0; c <= chunks; ++c) {
-      sp.rows[c] = n_rows * c / chunks;
-      first_slot[c] = sp.rows[c] < n_rows ? L.start[sys.moving[sp.rows[c]]] : static_cast<std::int32_t>(L.size());
+    const Eigen::Index ng = sys.n_grains;
+    const std::span<const std::int32_t> grains(sys.moving.data(), sys.moving_grains);
+    if (sp.chunks == chunks && sp.version >= 0) {
+      std::vector<double> density(chunks);
+      for (int c = 0; c < chunks; ++c)
+        density[c] = sp.busy[c] / static_cast<double>(std::max<std::int64_t>(sp.rows[c + 1] - sp.rows[c], 1));
+      sp.rows = balance_rows(grains, sp.first, density, std::max<std::int64_t>(64, n_rows / (8 * chunks)));
+    } else {
+      sp.rows = equal_rows(n_rows, chunks);
     }
+    sp.version = sys.list_version;
+    sp.chunks = chunks;
+    sp.first.resize(chunks + 1);
+    for (int c = 0; c <= chunks; ++c)
+      sp.first[c] = c == 0 ? 0 : sp.rows[c] < n_rows ? grains[sp.rows[c]] : static_cast<std::int32_t>(ng);
+    sp.busy.assign(chunks, 0.0);
+    std::vector<std::int32_t> first_slot(chunks + 1);  // rows ascend, so each range's slots are contiguous
+    for (int c = 0; c <= chunks; ++c)
+      first_slot[c] = sp.rows[c] < n_rows ? L.start[sys.moving[sp.rows[c]]] : static_cast<std::int32_t>(L.size());
     auto chunk_of_slot = [&](std::int32_t k) {
       int c = 0;
       while (k >= first_slot[c + 1]) ++c;
       return c;
     };
+    auto range_of_grain = [&](std::int32_t j) {
+      int c = 0;
+      while (c + 1 < chunks && j >= sp.first[c + 1]) ++c;
+      return c;
+    };
     sp.direct.assign(sys.size(), 0);
-    sp.gathered.clear();
-    for (int c = 0; c < chunks; ++c)
+    sp.gathered.assign(chunks, {});
+    sp.waits.assign(chunks, {});
+    std::vector<std::int64_t> needed(chunks + 1);  // per range, and the wall: entries waited for so far
+    for (int c = 0; c < chunks; ++c) {
+      std::fill(needed.begin(), needed.end(), 0);
+      auto wait_for = [&](std::int64_t m, int r, std::int64_t need) {
+        if (r == c || need <= needed[r]) return;
+        needed[r] = need;
+        sp.waits[c].push_back({m, r, need});
+      };
       for (auto m = sp.rows[c]; m < sp.rows[c + 1]; ++m) {
         const auto p = sys.moving[m];
         const auto r0 = L.rstart[p], r1 = L.rstart[p + 1];
         const bool direct = r0 == r1 || (chunk_of_slot(L.rslot[r0]) == c && chunk_of_slot(L.rslot[r1 - 1]) == c);
         sp.direct[p] = direct;
-        if (!direct) sp.gathered.push_back(p);
+        if (!direct) sp.gathered[c].push_back(p);
+        // The ranges this row reaches: partners ascend, grains first, then wall particles.
+        const auto k0 = L.start[p], k1 = L.start[p + 1];
+        if (k0 == k1) continue;
+        const auto* wall_from = std::lower_bound(L.partner.data() + k0, L.partner.data() + k1, static_cast<std::int32_t>(ng));
+        if (wall_from != L.partner.data() + k1) wait_for(m, chunks, 1);
+        if (wall_from == L.partner.data() + k0) continue;
+        // The ranges up to that of the last grain partner; of that one, the entries up to it.
+        const auto last = wall_from[-1];
+        const int r_last = range_of_grain(last);
+        if (r_last == c) continue;
+        for (int r = c + 1; r < r_last; ++r) wait_for(m, r, sp.rows[r + 1] - sp.rows[r]);
+        const auto at = std::lower_bound(grains.begin(), grains.end(), last) - grains.begin();
+        wait_for(m, r_last, at + 1 - sp.rows[r_last]);
       }
-    for (auto m = sys.moving_grains; m < sys.moving.size(); ++m) sp.gathered.push_back(sys.moving[m]);  // the wall
+    }
+    std::vector<std::int32_t> per_range(chunks);
+    for (auto m = sys.moving_grains; m < sys.moving.size(); ++m) {  // the wall
+      const auto p = sys.moving[m];
+      std::fill(per_range.begin(), per_range.end(), 0);
+      for (auto r = L.rstart[p]; r < L.rstart[p + 1]; ++r) ++per_range[chunk_of_slot(L.rslot[r])];
+      const auto most = std::max_element(per_range.begin(), per_range.end()) - per_range.begin();
+      // (with no pairs at all, in turn)
+      sp.gathered[L.rstart[p] < L.rstart[p + 1] ? most : (m - sys.moving_grains) % chunks].push_back(p);
+    }
+    sp.n_gathered = 0;
+    for (const auto& g : sp.gathered) sp.n_gathered += static_cast<std::int64_t>(g.size());
+    if (static_cast<int>(ready_.size()) < chunks + 1) ready_ = std::vector<Flag>(chunks + 1);
   }
 
-  void pairs_parallel(System& sys, double step_dt, int threads) {
+  // How far the integration of a range (or the wall) has come in this step_and_compute call:
+  // (call number << 32) | entries done. It only grows, from call to call and within one.
+  struct alignas(64) Flag {
+    std::atomic<std::int64_t> done{0};
+  };
+  static constexpr std::int64_t kBlock = 256;  // entries integrated between two reports
+  static void report(Flag& f, std::int64_t pass, std::int64_t entries) {
+    f.done.store((pass << 32) | entries, std::memory_order_release);
+  }
+  static void await(const Flag& f, std::int64_t pass, std::int64_t need) {
+    while (f.done.load(std::memory_order_acquire) < ((pass << 32) | need)) {
+#if defined(__x86_64__) || defined(__i386__)
+      __builtin_ia32_pause();
+#endif
+    }
+  }
+
+  void pairs_parallel(System& sys, double step_dt, int threads, StepWork* work) {
     update_split(sys, threads);
     const View shared(sys);
     const Eigen::Index ng = sys.n_grains;
     const std::int32_t* moving = sys.moving.data();
+    const auto n_rows = static_cast<std::int64_t>(sys.moving_grains), n_moving = static_cast<std::int64_t>(sys.moving.size());
     const char* direct_of = split_.direct.data();
     const std::int64_t* rows = split_.rows.data();
     const int chunks = split_.chunks;
-    const std::int32_t* gathered = split_.gathered.data();
-    const auto n_gathered = static_cast<std::int64_t>(split_.gathered.size());
+    double* busy = split_.busy.data();
+    const std::vector<Wait>* waits = split_.waits.data();
+    const std::vector<std::int32_t>* gathered = split_.gathered.data();
+    const auto n_links = static_cast<std::int64_t>(sys.wall.links.size());
+    Flag* ready = ready_.data();
+    const std::int64_t pass = work ? ++passes_ : 0;
     std::int64_t contacts = 0;
     double max_overlap = 0;
+    using Clock = std::chrono::steady_clock;
 #pragma omp parallel reduction(+ : contacts) reduction(max : max_overlap)
     {
       // Private copies: a store through the char flags may alias anything shared.
@@ -230,9 +377,29 @@ class Engine final : public ForceEngine {
       team = omp_get_num_threads();
       me = omp_get_thread_num();
 #endif
+      if (work) {
+        for (int ch = me; ch < chunks; ch += team) {
+          const auto t0 = Clock::now();
+          if (ch == 0) {
+            work->integrate(n_rows, n_moving, me);
+            report(ready[chunks], pass, 1);
+          }
+          report(ready[ch], pass, 0);
+          for (auto m0 = rows[ch]; m0 < rows[ch + 1]; m0 += kBlock) {
+            const auto m1 = std::min(m0 + kBlock, rows[ch + 1]);
+            work->integrate(m0, m1, me);
+            report(ready[ch], pass, m1 - rows[ch]);
+          }
+          busy[ch] += std::chrono::duration<double>(Clock::now() - t0).count();
+        }
+      }
       ContactForce c;
-      for (int ch = me; ch < chunks; ch += team)
+      for (int ch = me; ch < chunks; ch += team) {
+        const auto t0 = Clock::now();
+        const Wait* w = waits[ch].data();
+        const Wait* const w_end = w + (work ? waits[ch].size() : 0);
         for (auto m = rows[ch]; m < rows[ch + 1]; ++m) {
+          for (; w != w_end && w->m == m; ++w) await(ready[w->range], pass, w->need);
           const Eigen::Index i = moving[m];
           const bool ai = s.active[i];
           const Vec3 x_i = col(s.x, i);
@@ -257,58 +424,77 @@ class Engine final : public ForceEngine {
             if constexpr (Law::needs_spin) col(s.alpha, i) = t_i;
           }
         }
+        busy[ch] += std::chrono::duration<double>(Clock::now() - t0).count();
+      }
+      if (work && n_links > 0) await(ready[chunks], pass, 1);  // the links read the wall's new state
+#pragma omp for schedule(static) nowait
+      for (std::int64_t k = 0; k < n_links; ++k) link_force(sys, k);
+      if (work) work->dormant(me, team);
 #pragma omp barrier
       // Every slot holds its force now. Slots apart hold zeros: summing them costs less than a
       // branch would.
-#pragma omp for schedule(static) nowait
-      for (std::int64_t g = 0; g < n_gathered; ++g) {
-        const Eigen::Index p = gathered[g];
-        const bool grain = p < ng;
-        Vec3 f = Vec3::Zero(), t = Vec3::Zero();
-        for (auto m = s.rstart[p]; m < s.rstart[p + 1]; ++m) {
-          const auto k = s.rslot[m];
-          f -= col(s.pair_force, k);
-          if constexpr (Law::needs_spin) t += col(s.pair_torque, k);
+      for (int ch = me; ch < chunks; ch += team) {
+        const auto t0 = Clock::now();
+        for (const Eigen::Index p : gathered[ch]) {
+          const bool grain = p < ng;
+          Vec3 f = Vec3::Zero(), t = Vec3::Zero();
+          for (auto m = s.rstart[p]; m < s.rstart[p + 1]; ++m) {
+            const auto k = s.rslot[m];
+            f -= col(s.pair_force, k);
+            if constexpr (Law::needs_spin) t += col(s.pair_torque, k);
+          }
+          col(s.a, p) = ((grain ? Vec3(col(s.a, p)) : Vec3::Zero()) + f) / kMass;
+          if constexpr (Law::needs_spin)
+            if (grain) col(s.alpha, p) = (Vec3(col(s.alpha, p)) + t) / kInertia;
+          if (!grain) {  // the grains' push, then the tether and links
+            wall_hit_.col(p - ng) = col(s.a, p) * kMass;
+            col(s.a, p) += wall_force(sys, p - ng) / kMass;
+          }
         }
-        col(s.a, p) = ((grain ? Vec3(col(s.a, p)) : Vec3::Zero()) + f) / kMass;
-        if constexpr (Law::needs_spin)
-          if (grain) col(s.alpha, p) = (Vec3(col(s.alpha, p)) + t) / kInertia;
+        busy[ch] += std::chrono::duration<double>(Clock::now() - t0).count();
       }
     }
+    sys.target_force.setZero();
+    for (Eigen::Index q = 0; q < sys.n_wall; ++q) sys.target_force += wall_hit_.col(q);
     sys.contacts = contacts;
     sys.max_overlap = max_overlap;
-    sys.gathered = n_gathered;
+    sys.gathered = split_.n_gathered;
   }
 
-  void wall_forces(System& s) {
-    const Eigen::Index ng = s.n_grains, nw = s.n_wall;
+  // The wall on one thread: the grains' push on it (target_force), each link once, then per wall
+  // particle its tether and links in a fixed order.
+  void wall_serial(System& s) {
+    const Eigen::Index ng = s.n_grains;
+    s.target_force.setZero();
+    for (Eigen::Index q = 0; q < s.n_wall; ++q) s.target_force += s.a.col(ng + q) * kMass;
+    const auto n_links = static_cast<std::int64_t>(s.wall.links.size());
+    for (std::int64_t k = 0; k < n_links; ++k) link_force(s, k);
+    for (Eigen::Index q = 0; q < s.n_wall; ++q) s.a.col(ng + q) += wall_force(s, q) / kMass;
+  }
+  // The force of link k on its first particle, into link_force_.
+  void link_force(const System& s, std::int64_t k) {
     const auto& W = s.wall;
-    for (Eigen::Index q = 0; q < nw; ++q) s.target_force += s.a.col(ng + q) * kMass;  // grains on the wall
-    // Each link once, then each wall particle sums its tether and links in a fixed order.
-    const auto n_links = static_cast<std::int64_t>(W.links.size());
-    link_force_.resize(3, n_links);
-#pragma omp parallel
-    {
-#pragma omp for schedule(static)
-      for (std::int64_t k = 0; k < n_links; ++k) {
-        const Eigen::Index a = ng + W.links[k][0], b = ng + W.links[k][1];
-        link_force_.col(k) = link_(s.x.col(a) - s.x.col(b), s.v.col(a) - s.v.col(b), W.rest[k]);
-      }
-#pragma omp for schedule(static)
-      for (Eigen::Index q = 0; q < nw; ++q) {
-        const Eigen::Index p = ng + q;
-        Vec3 f = tether_(s.x.col(p), W.anchor.col(q), s.v.col(p));
-        for (auto m = W.lstart[q]; m < W.lstart[q + 1]; ++m) {
-          const auto [k, sign] = W.lentries[m];
-          f += sign * link_force_.col(k);
-        }
-        s.a.col(p) += f / kMass;
-      }
+    const Eigen::Index a = s.n_grains + W.links[k][0], b = s.n_grains + W.links[k][1];
+    link_force_.col(k) = link_(s.x.col(a) - s.x.col(b), s.v.col(a) - s.v.col(b), W.rest[k]);
+  }
+  // Wall particle q's tether and links (link_force_ filled), summed in a fixed order.
+  [[nodiscard]] Vec3 wall_force(const System& s, Eigen::Index q) const {
+    const auto& W = s.wall;
+    const Eigen::Index p = s.n_grains + q;
+    Vec3 f = tether_(s.x.col(p), W.anchor.col(q), s.v.col(p));
+    for (auto m = W.lstart[q]; m < W.lstart[q + 1]; ++m) {
+      const auto [k, sign] = W.lentries[m];
+      f += sign * link_force_.col(k);
     }
+    return f;
   }
 
   Eigen::Matrix3Xd link_force_;  // scratch: the force on links[k][0] of each link
+  Eigen::Matrix3Xd wall_hit_;    // scratch: the grains' force on each wall particle
   Split split_;                   // pairs_parallel's ranges, remade with the list
+  std::vector<Flag> ready_;       // per range (step_and_compute)
+  std::vector<std::int64_t> equal_cuts_;  // integrate()'s ranges when the split is not current
+  std::int64_t passes_ = 0;       // step_and_compute calls so far
   Law law_;
   Tether tether_;
   Link link_;

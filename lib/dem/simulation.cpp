@@ -5,6 +5,10 @@
 #include <limits>
 #include <stdexcept>
 
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
 #include <fmt/format.h>
 
 #include "core/error.hpp"
@@ -208,78 +212,137 @@ void Simulation::rebuild_list() {
   s_.list = std::move(next);
   ++s_.list_version;
   ++builds_;
+  list_holds_ = false;
 }
 
 void Simulation::compute_forces() { engine_->compute(s_, p_.dt); }
 
-void Simulation::step() {
-  const double dt = p_.dt;
-  const auto n = static_cast<std::int64_t>(s_.moving.size());
-  const auto ng = static_cast<std::int64_t>(s_.n_grains);
-  const std::int32_t* moving = s_.moving.data();
-  const bool euler = !s_.has_history, ab2 = p_.integrator == Integrator::ab2, spin = s_.has_spin;
-  // One parallel region: the awake particles are integrated (and checked against the list's
-  // reference positions: a rebuild is due when one moved more than half the skin), the dormant
-  // ones moved rigidly; with AB2, whose step ends here, the scan of post_step is done on the way.
-  const double half_skin = (s_.list.cutoff - kDiameter) / 2, limit = half_skin * half_skin;
-  const Eigen::Matrix3Xd& x_ref = s_.list.x_ref;
-  bool moved = x_ref.cols() != s_.x.cols();
-  const Eigen::Vector3d dx_dormant = (ab2 && !euler) ? Eigen::Vector3d(dt * (1.5 * u_rigid_ - 0.5 * u_rigid_))
-                                                     : Eigen::Vector3d(dt * u_rigid_);
-  const auto nd = static_cast<std::int64_t>(dormant_list_.size());
-  const std::int32_t* dormant = dormant_list_.data();
-  const bool check_dormant = s_.time + 10 * dt >= dormant_exit_;  // (10 steps to spare for round-off)
-  const Integrate in{s_.x.data(), s_.v.data(), s_.a.data(), s_.v_prev.data(), s_.a_prev.data(),
-                     spin ? s_.w.data() : nullptr, spin ? s_.alpha.data() : nullptr,
-                     spin ? s_.alpha_prev.data() : nullptr, x_ref.data(), s_.active.data(), moving,
-                     dt, limit, ng, spin};
-  const FrontScan scan_of{*this, ab2 ? s_.v_prev.data() : s_.v.data(), static_cast<double>(s_.step + 1) * dt};
-  Scan found;
-#pragma omp parallel
-  {
-    // Local copies: inside the region the shared variables are reached through pointers, which
-    // every store of a double might alias.
-    const Integrate loc = in;
-    const FrontScan scan = scan_of;
-    bool moved_l = false;
-    std::vector<std::int32_t> leaving_l;  // (allocates only when a grain leaves)
-    bool wake_l = false;
-    auto update = [&](auto mode) {
-#pragma omp for schedule(static) nowait
-      for (std::int64_t m = 0; m < n; ++m)
-        if (loc.update<decltype(mode)::value>(m, moved_l)) scan(m, moving[m], leaving_l, wake_l);
-    };
-    if (!ab2)
-      update(std::integral_constant<int, 2>{});
-    else if (euler)
-      update(std::integral_constant<int, 1>{});
-    else
-      update(std::integral_constant<int, 0>{});
-    // Bitwise what the integrator would do with v = v_prev = u0 and a = 0. Dormant grains can
-    // leave too (a jet that misses the target, or flies sideways), but not before dormant_exit_.
-    const Eigen::Vector3d dxd = dx_dormant;
-#pragma omp for schedule(static) nowait
-    for (std::int64_t m = 0; m < nd; ++m) {
-      Eigen::Map<Eigen::Vector3d>(loc.x + 3 * static_cast<std::int64_t>(dormant[m])) += dxd;
-      if (check_dormant && scan.leaves(dormant[m])) leaving_l.push_back(dormant[m]);
-    }
-#pragma omp critical
-    {
-      moved = moved || moved_l;
-      found.leaving.insert(found.leaving.end(), leaving_l.begin(), leaving_l.end());
-      found.wake = found.wake || wake_l;
+// The integration of one step, for the force engine to call per range of particles (from inside
+// its parallel region, or from integrate()). Each thread keeps its own findings; merged after.
+class Simulation::Work final : public StepWork {
+ public:
+  Work(const Integrate& in, const FrontScan& scan, int mode, bool predict, const std::int32_t* dormant,
+       std::int64_t n_dormant, const Eigen::Vector3d& dx_dormant, bool check_dormant, int threads)
+      : in_(in), scan_(scan), mode_(mode), predict_(predict), dormant_(dormant), n_dormant_(n_dormant),
+        dx_dormant_(dx_dormant), check_dormant_(check_dormant), per_(static_cast<std::size_t>(threads)) {}
+
+  void integrate(std::int64_t m0, std::int64_t m1, int thread) override {
+    switch (mode_ * 2 + (predict_ ? 1 : 0)) {
+      case 0: run<0, false>(m0, m1, per_[thread]); break;
+      case 1: run<0, true>(m0, m1, per_[thread]); break;
+      case 2: run<1, false>(m0, m1, per_[thread]); break;
+      case 3: run<1, true>(m0, m1, per_[thread]); break;
+      default: run<2, false>(m0, m1, per_[thread]); break;
     }
   }
-  if (ab2) {  // the new velocities are in v_prev's storage; a(t) becomes a_prev (Integrate)
+  // Bitwise what the integrator would do with v = v_prev = u0 and a = 0. Dormant grains can leave
+  // too (a jet that misses the target, or flies sideways), but not before dormant_exit_.
+  void dormant(int thread, int team) override {
+    Thread& t = per_[thread];
+    const Integrate in = in_;
+    const Eigen::Vector3d dxd = dx_dormant_;
+    for (std::int64_t m = n_dormant_ * thread / team; m < n_dormant_ * (thread + 1) / team; ++m) {
+      Eigen::Map<Eigen::Vector3d>(in.x + 3 * static_cast<std::int64_t>(dormant_[m])) += dxd;
+      if (check_dormant_ && scan_.leaves(dormant_[m])) t.leaving.push_back(dormant_[m]);
+    }
+  }
+  // The merged findings: any particle beyond half the skin now, any that would be at the next
+  // step (Integrate::Ahead), the grains leaving, and whether a wake is due.
+  void merge(bool& moved, Integrate::Ahead& ahead, Scan& found) const {
+    for (const auto& t : per_) {
+      moved = moved || t.moved;
+      ahead.moved = ahead.moved || t.ahead.moved;
+      ahead.step2 = std::max(ahead.step2, t.ahead.step2);
+      found.leaving.insert(found.leaving.end(), t.leaving.begin(), t.leaving.end());
+      found.wake = found.wake || t.wake;
+    }
+  }
+
+ private:
+  struct alignas(64) Thread {
+    bool moved = false, wake = false;
+    Integrate::Ahead ahead;
+    std::vector<std::int32_t> leaving;  // (allocates only when a grain leaves)
+  };
+  template <int Mode, bool Predict>
+  void run(std::int64_t m0, std::int64_t m1, Thread& t) {
+    // Local copies: the shared state is reached through pointers, which every store of a double
+    // might alias.
+    const Integrate in = in_;
+    const FrontScan scan = scan_;
+    bool moved = t.moved, wake = t.wake;
+    Integrate::Ahead ahead = t.ahead;
+    for (std::int64_t m = m0; m < m1; ++m)
+      if (in.update<Mode, Predict>(m, moved, ahead)) scan(m, in.moving[m], t.leaving, wake);
+    t.moved = moved;
+    t.wake = wake;
+    t.ahead = ahead;
+  }
+  const Integrate in_;
+  const FrontScan scan_;
+  const int mode_;
+  const bool predict_;
+  const std::int32_t* dormant_;
+  const std::int64_t n_dormant_;
+  const Eigen::Vector3d dx_dormant_;
+  const bool check_dormant_;
+  std::vector<Thread> per_;
+};
+
+void Simulation::step() {
+  const double dt = p_.dt;
+  const auto ng = static_cast<std::int64_t>(s_.n_grains);
+  const bool euler = !s_.has_history, ab2 = p_.integrator == Integrator::ab2, spin = s_.has_spin;
+  int threads = 1;
+#ifdef _OPENMP
+  threads = omp_get_max_threads();
+#endif
+  // AB2 and Euler write the new velocity over v(t - dt) and the next acceleration over a(t - dt):
+  // the buffers are swapped first, so that s_.v, s_.a, s_.alpha are where the step's results go.
+  if (ab2) {
     s_.v.swap(s_.v_prev);
     s_.a.swap(s_.a_prev);
     if (spin) s_.alpha.swap(s_.alpha_prev);
     s_.has_history = true;
   }
+  // The awake particles are integrated (and checked against the list's reference positions: a
+  // build is due when one moved more than half the skin), the dormant ones moved rigidly; with
+  // AB2, whose step ends there, the scan of post_step is done on the way.
+  const double half_skin = (s_.list.cutoff - kDiameter) / 2, limit = half_skin * half_skin;
+  const Eigen::Matrix3Xd& x_ref = s_.list.x_ref;
+  bool moved = x_ref.cols() != s_.x.cols();
+  const Eigen::Vector3d dx_dormant = (ab2 && !euler) ? Eigen::Vector3d(dt * (1.5 * u_rigid_ - 0.5 * u_rigid_))
+                                                     : Eigen::Vector3d(dt * u_rigid_);
+  const bool check_dormant = s_.time + 10 * dt >= dormant_exit_;  // (10 steps to spare for round-off)
+  double* v_old = ab2 ? s_.v_prev.data() : s_.v.data();  // v(t), a(t), alpha(t)
+  double* a_old = ab2 ? s_.a_prev.data() : s_.a.data();
+  double* alpha_old = spin ? (ab2 ? s_.alpha_prev.data() : s_.alpha.data()) : nullptr;
+  const Integrate in{s_.x.data(), v_old, a_old, s_.v.data(), s_.a.data(), spin ? s_.w.data() : nullptr,
+                     alpha_old, spin ? s_.alpha.data() : nullptr, x_ref.data(), s_.active.data(),
+                     s_.moving.data(), dt, limit, ng, spin};
+  const FrontScan scan_of{*this, s_.v.data(), static_cast<double>(s_.step + 1) * dt};
+  // Several threads, AB2: the integration runs inside the force pass's region (step_and_compute)
+  // when the last step showed that no particle will have moved beyond half the skin.
+  const bool predict = ab2 && threads > 1;
+  const bool fused = predict && !euler && list_holds_;
+  Work work(in, scan_of, ab2 ? (euler ? 1 : 0) : 2, predict, dormant_list_.data(),
+            static_cast<std::int64_t>(dormant_list_.size()), dx_dormant, check_dormant, threads);
+  const auto builds_before = builds_;
   ++s_.step;
   s_.time = static_cast<double>(s_.step) * dt;
-  if (moved) rebuild_list();
-  compute_forces();
+  Integrate::Ahead ahead;
+  Scan found;
+  if (fused) {
+    engine_->step_and_compute(s_, dt, work);
+    ++fused_steps_;
+    work.merge(moved, ahead, found);
+    if (moved) throw std::logic_error("Simulation::step: a particle moved beyond half the skin in a step that had none due");
+  } else {
+    engine_->integrate(s_, work);
+    work.merge(moved, ahead, found);
+    if (moved) rebuild_list();
+    compute_forces();
+  }
   if (!ab2) {
     const auto nm = static_cast<std::int64_t>(s_.moving.size());
     const std::int32_t* mv = s_.moving.data();
@@ -303,7 +366,14 @@ void Simulation::step() {
       }
     }
   }
+  const auto wakes_before = wakes_;
   post_step(found);
+  // Whether the next step may integrate inside the force pass: no particle will then be beyond
+  // half the skin from the reference positions of the list it will use. After a build here the
+  // reference is the current position, so one step's displacement decides; after a wake (new
+  // grains, whose next step was not predicted) the next step checks for itself.
+  list_holds_ = predict && wakes_ == wakes_before &&
+                (builds_ == builds_before ? !ahead.moved : !(ahead.step2 > in.ahead_limit()));
   check_guards();
 }
 

@@ -7,6 +7,7 @@
 //  ab2  v(t+dt) = v + dt (3/2 a(t) - 1/2 a(t-dt)),  x(t+dt) = x + dt (3/2 v(t) - 1/2 v(t-dt)),
 //       w likewise with the angular acceleration; the first step is explicit Euler.
 //  vv   velocity Verlet: v' = v + dt/2 a(t); x += dt v'; a(t+dt) from (x, v'); v = v' + dt/2 a.
+#include <algorithm>
 #include <cstdint>
 #include <limits>
 #include <memory>
@@ -66,6 +67,8 @@ class Simulation {
   [[nodiscard]] double wall_kinetic_energy() const;
   [[nodiscard]] Eigen::Vector3d grain_momentum() const;
   [[nodiscard]] std::int64_t list_builds() const { return builds_; }
+  // Steps whose integration ran inside the force pass (several threads, AB2: step()).
+  [[nodiscard]] std::int64_t fused_steps() const { return fused_steps_; }
 
   // After a resume: rebuilds the pair list from the restored state and puts back the springs of
   // the pairs in contact (the accelerations are restored by the caller, not recomputed).
@@ -99,13 +102,14 @@ class Simulation {
     bool wake = false;
   };
   // One integration step of awake particle m (an entry of System::moving); mode 0: AB2, 1: its
-  // first step (explicit Euler), 2: the first half of velocity Verlet. AB2 and Euler write the new
-  // velocity into v_prev's storage (v(t - dt) is no longer needed) and step() then swaps v with
-  // v_prev, a with a_prev and alpha with alpha_prev: no copies. The storage that will receive the
-  // next acceleration (a_prev and alpha_prev before the swap; a and alpha in velocity Verlet) is
-  // zeroed once read: the one-thread force pass sums into it. Sets `moved` when the particle is
-  // more than half the skin from its reference position. Returns whether the particle was active
-  // (and, for AB2, is at the end of its step: post_step's scan follows).
+  // first step (explicit Euler), 2: the first half of velocity Verlet. step() has swapped the
+  // buffers of AB2 and Euler before: v, a, alpha point at v(t), a(t), alpha(t) (System::v_prev,
+  // a_prev, alpha_prev now) and v_prev, a_prev, alpha_prev at the storage that receives the new
+  // velocity and, zeroed once read, the next acceleration (System::v, a, alpha), which the
+  // force pass sums into. Sets `moved` when the particle is more than half the skin from its
+  // reference position; with Predict (AB2 and Euler), also `ahead`: where the next AB2 step will
+  // put it, by the same arithmetic. Returns whether the particle was active (and, for AB2, is at
+  // the end of its step: post_step's scan follows).
   struct Integrate {
     double *x, *v, *a, *v_prev, *a_prev, *w, *alpha, *alpha_prev;
     const double* x_ref;
@@ -114,17 +118,23 @@ class Simulation {
     double dt, limit;
     Eigen::Index n_grains;
     bool spin;
-    template <int Mode>
-    [[gnu::always_inline]] bool update(std::int64_t m, bool& moved) const {
+    struct Ahead {
+      bool moved = false;  // some particle beyond half the skin from x_ref after the next step
+      double step2 = 0;    // the largest squared displacement of the next step
+    };
+    // (the prediction repeats the next step's arithmetic; the margin is to spare)
+    [[nodiscard]] double ahead_limit() const { return limit * (1 - 1e-9); }
+    template <int Mode, bool Predict>
+    [[gnu::always_inline]] bool update(std::int64_t m, bool& moved, Ahead& ahead) const {
       const auto i = moving[m];
       if (!active[i]) return false;
       const std::int64_t o = 3 * static_cast<std::int64_t>(i);
-      double d2 = 0;
+      double d2 = 0, n2 = 0, s2 = 0;
       for (int c = 0; c < 3; ++c) {
         const double vc = v[o + c], ac = a[o + c];
         if constexpr (Mode == 0) {
           x[o + c] += dt * (1.5 * vc - 0.5 * v_prev[o + c]);
-          v_prev[o + c] = vc + dt * (1.5 * ac - 0.5 * a_prev[o + c]);  // v(t + dt), swapped in
+          v_prev[o + c] = vc + dt * (1.5 * ac - 0.5 * a_prev[o + c]);  // v(t + dt)
           a_prev[o + c] = 0;  // becomes a, which the force pass sums into
         } else if constexpr (Mode == 1) {
           x[o + c] += dt * vc;
@@ -137,6 +147,12 @@ class Simulation {
         }
         const double dx = x[o + c] - x_ref[o + c];
         d2 += dx * dx;
+        if constexpr (Predict && Mode != 2) {
+          const double step = dt * (1.5 * v_prev[o + c] - 0.5 * vc);
+          const double dn = (x[o + c] + step) - x_ref[o + c];
+          n2 += dn * dn;
+          s2 += step * step;
+        }
       }
       if (spin && i < n_grains)
         for (int c = 0; c < 3; ++c) {
@@ -147,6 +163,10 @@ class Simulation {
           (Mode == 2 ? alpha : alpha_prev)[o + c] = 0;
         }
       if (d2 > limit) moved = true;
+      if constexpr (Predict && Mode != 2) {
+        if (n2 > ahead_limit()) ahead.moved = true;
+        ahead.step2 = std::max(ahead.step2, s2);
+      }
       return Mode != 2;
     }
   };
@@ -179,6 +199,7 @@ class Simulation {
       if (front && height(i) > h_wake && disturbed(m, i)) wake = true;
     }
   };
+  class Work;  // one step's integration for the force engine (simulation.cpp)
   void post_step(Scan& scan);  // scattering, then any wake the front calls for
   void scatter(std::vector<std::int32_t>& leaving);
   void freeze(Eigen::Index i);
@@ -192,6 +213,10 @@ class Simulation {
   std::vector<ScatterRecord> scattered_;
   Eigen::Index in_flight_ = 0;
   std::int64_t builds_ = 0;
+  // The current list will still hold after the next step's integration (the last step predicted
+  // it): that step may integrate inside the force pass (step()).
+  bool list_holds_ = false;
+  std::int64_t fused_steps_ = 0;
   // The dormant crystal.
   bool wake_on_ = false;
   Eigen::Vector3d u_rigid_ = Eigen::Vector3d::Zero();   // the crystal's velocity

@@ -139,7 +139,9 @@ TEST_CASE("a jet on the target: nothing passes through, every grain counted once
 TEST_CASE("the same run gives bitwise the same state on 1 and 2 threads", "[physics][determinism]") {
 #ifdef _OPENMP
   // One thread takes the single-pass force loop, two and three the pair pass (partners summed at
-  // once where one thread owns all their pairs) and the gather for the others (engine_impl.hpp).
+  // once where one thread owns all their pairs) and the gather for the others, with AB2 mostly
+  // with each thread's integration inside it, and ranges cut by measured times (engine_impl.hpp),
+  // so the cuts differ from run to run.
   const auto scene = small_scene(2);
   for (const double mu : {0.3, 0.0})
     for (const auto integ : {Integrator::ab2, Integrator::vv}) {
@@ -152,16 +154,23 @@ TEST_CASE("the same run gives bitwise the same state on 1 and 2 threads", "[phys
         Simulation sim(resolved, scene.grains, scene.wall, Zone{9.5, -5});
         for (int k = 0; k < 4000; ++k) sim.step();
         omp_set_num_threads(1);
-        return sim.system();
+        return std::make_pair(sim.system(), sim.fused_steps());
       };
-      const auto a = run(1);
+      const auto [a, fused_a] = run(1);
+      CHECK(fused_a == 0);
       for (const int threads : {2, 3}) {
-        const auto b = run(threads);
+        const auto [b, fused_b] = run(threads);
         INFO("mu = " << mu << (integ == Integrator::ab2 ? ", ab2" : ", vv") << ", " << threads << " threads");
         REQUIRE(a.contacts > 0);
         // both paths were taken: grains gathered from their slots, and grains summed at once
         CHECK(b.gathered > b.n_wall);
         CHECK(b.gathered < static_cast<std::int64_t>(b.moving.size()));
+        // AB2 integrates inside the force pass in every step but the first and those with a
+        // pair-list build (and the step after a wake); velocity Verlet never does
+        if (integ == Integrator::ab2)
+          CHECK(fused_b > 3000);
+        else
+          CHECK(fused_b == 0);
         CHECK(a.x == b.x);
         CHECK(a.v == b.v);
         CHECK(a.a == b.a);
