@@ -238,12 +238,20 @@ class Simulation::Work final : public StepWork {
   // Bitwise what the integrator would do with v = v_prev = u0 and a = 0. Dormant grains can leave
   // too (a jet that misses the target, or flies sideways), but not before dormant_exit_.
   void dormant(int thread, int team) override {
-    Thread& t = per_[thread];
-    const Integrate in = in_;
+    // (locals: the loop's stores and calls could otherwise change every member it reads)
+    const std::int32_t* dormant = dormant_;
+    double* x = in_.x;
     const Eigen::Vector3d dxd = dx_dormant_;
-    for (std::int64_t m = n_dormant_ * thread / team; m < n_dormant_ * (thread + 1) / team; ++m) {
-      Eigen::Map<Eigen::Vector3d>(in.x + 3 * static_cast<std::int64_t>(dormant_[m])) += dxd;
-      if (check_dormant_ && scan_.leaves(dormant_[m])) t.leaving.push_back(dormant_[m]);
+    const std::int64_t m0 = n_dormant_ * thread / team, m1 = n_dormant_ * (thread + 1) / team;
+    if (!check_dormant_) {
+      for (std::int64_t m = m0; m < m1; ++m) Eigen::Map<Eigen::Vector3d>(x + 3 * static_cast<std::int64_t>(dormant[m])) += dxd;
+      return;
+    }
+    const FrontScan scan = scan_;
+    std::vector<std::int32_t>& leaving = per_[thread].leaving;
+    for (std::int64_t m = m0; m < m1; ++m) {
+      Eigen::Map<Eigen::Vector3d>(x + 3 * static_cast<std::int64_t>(dormant[m])) += dxd;
+      if (scan.leaves(dormant[m])) leaving.push_back(dormant[m]);
     }
   }
   // The merged findings: any particle beyond half the skin now, any that would be at the next
