@@ -519,24 +519,25 @@ void run_demrun(const RunOptions& opt, const io::Provenance& prov) {
   const double dt = set.params.dt;
   const auto total_steps = static_cast<std::int64_t>(std::ceil(set.t_end / dt - 0.5));
   const std::int64_t ck_every = opt.checkpoint_dt ? std::max<std::int64_t>(1, std::llround(*opt.checkpoint_dt / dt)) : 0;
-  Progress progress(pmode, prov.tool, total_steps, sim.system().step);
+  Progress progress(pmode, prov.tool, total_steps, sim.steps());
   SignalGuard signals;
   std::string stop;
   double awake_steps = 0;  // grains in flight and awake, summed over the steps (Progress sums all)
   try {
-    while (sim.system().step < total_steps && sim.in_flight() > 0) {
+    // (the clock from steps() and time(): system() would bring the dormant grains up to date)
+    while (sim.steps() < total_steps && sim.in_flight() > 0) {
       sim.step();
-      const System& s = sim.system();
+      const std::int64_t step = sim.steps();
       writer->scattered(sim.take_scattered());
-      if (s.step % set.frame_every == 0) writer->frame(sim);
-      if (ck_every && s.step % ck_every == 0) {
+      if (step % set.frame_every == 0) writer->frame(sim);
+      if (ck_every && step % ck_every == 0) {
         writer->drain();
         write_checkpoint(opt.checkpoint, out, sim, prov);
       }
-      progress.update(s.step, s.time, sim.in_flight(), sim.in_flight());
+      progress.update(step, sim.time(), sim.in_flight(), sim.in_flight());
       awake_steps += static_cast<double>(sim.in_flight() - sim.dormant_count());
       if (const int sig = g_signal.load()) {
-        stop = fmt::format("interrupted by {} at step {} (t = {:.6g})", sig == SIGINT ? "SIGINT" : "SIGTERM", s.step, s.time);
+        stop = fmt::format("interrupted by {} at step {} (t = {:.6g})", sig == SIGINT ? "SIGINT" : "SIGTERM", step, sim.time());
         break;
       }
     }

@@ -12,6 +12,7 @@
 #include <fmt/format.h>
 
 #include "core/error.hpp"
+#include "core/repeat_add.hpp"
 
 namespace gj::dem {
 
@@ -62,6 +63,8 @@ Simulation::Simulation(const DemParams::Resolved& params, const ParticleSet& gra
 // standard scene, at t = 50, velocity deviations of 1e-2 u0 at 20 d above the target, 1e-4 at
 // 40 d, 1e-8 at 70 d). Such grains are "dormant": they leave the pair list and the force loop and
 // are moved by x += dt u0 (what the integrators give them bitwise: a = 0, v = v_prev = u0).
+// Those steps are only counted, and applied when the positions are read (system(), a wake, the
+// exit test near dormant_exit_): repeat_add gives k additions at once, bitwise the loop.
 //
 // Along the upstream direction h = x . (-u0/|u0|), dormant grains all lie beyond a cut h_cut,
 // which moves with them. Each step the front h_F is the largest h of an awake particle that is
@@ -145,7 +148,24 @@ double Simulation::dormant_exit_time() const {
   return s_.time + first;
 }
 
+void Simulation::sync_dormant() {
+  if (lazy_steps_ == 0) return;
+  const auto n = static_cast<std::int64_t>(dormant_list_.size());
+  const std::int64_t k = lazy_steps_;
+  const Eigen::Vector3d dx = lazy_dx_;
+  double* x = s_.x.data();
+  const std::int32_t* dormant = dormant_list_.data();
+#pragma omp parallel for schedule(static) if (n > 4096)
+  for (std::int64_t m = 0; m < n; ++m)
+    for (int c = 0; c < 3; ++c) {
+      double& xc = x[3 * static_cast<std::int64_t>(dormant[m]) + c];
+      xc = repeat_add(xc, dx[c], k);
+    }
+  lazy_steps_ = 0;
+}
+
 void Simulation::wake(double h_front) {
+  sync_dormant();
   h_cut_ = h_front + p_.wake_margin;
   t_cut_ = s_.time;
   std::size_t kept = 0;
@@ -170,6 +190,7 @@ Simulation::WakeState Simulation::wake_state() const { return {s_.dormant, h_cut
 void Simulation::restore_wake(const WakeState& w) {
   if (static_cast<Eigen::Index>(w.dormant.size()) != s_.n_grains)
     throw std::invalid_argument("restore_wake: one flag per grain expected");
+  sync_dormant();
   s_.dormant = w.dormant;
   h_cut_ = w.h_cut;
   t_cut_ = w.t_cut;
@@ -322,6 +343,16 @@ void Simulation::step() {
   const Eigen::Vector3d dx_dormant = (ab2 && !euler) ? Eigen::Vector3d(dt * (1.5 * u_rigid_ - 0.5 * u_rigid_))
                                                      : Eigen::Vector3d(dt * u_rigid_);
   const bool check_dormant = s_.time + 10 * dt >= dormant_exit_;  // (10 steps to spare for round-off)
+  // Dormant grains move only when their positions are read (system(), a wake, the exit test):
+  // until then the steps are counted. Each step adds the same dx_dormant but the first of AB2.
+  const bool lazy = !check_dormant && !dormant_list_.empty();
+  if (lazy) {
+    if (lazy_steps_ > 0 && dx_dormant != lazy_dx_) sync_dormant();
+    lazy_dx_ = dx_dormant;
+    ++lazy_steps_;
+  } else {
+    sync_dormant();
+  }
   double* v_old = ab2 ? s_.v_prev.data() : s_.v.data();  // v(t), a(t), alpha(t)
   double* a_old = ab2 ? s_.a_prev.data() : s_.a.data();
   double* alpha_old = spin ? (ab2 ? s_.alpha_prev.data() : s_.alpha.data()) : nullptr;
@@ -334,7 +365,7 @@ void Simulation::step() {
   const bool predict = ab2 && threads > 1;
   const bool fused = predict && !euler && list_holds_;
   Work work(in, scan_of, ab2 ? (euler ? 1 : 0) : 2, predict, dormant_list_.data(),
-            static_cast<std::int64_t>(dormant_list_.size()), dx_dormant, check_dormant, threads);
+            lazy ? 0 : static_cast<std::int64_t>(dormant_list_.size()), dx_dormant, check_dormant, threads);
   const auto builds_before = builds_;
   ++s_.step;
   s_.time = static_cast<double>(s_.step) * dt;

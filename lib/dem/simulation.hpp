@@ -54,8 +54,19 @@ class Simulation {
   void step();
   void run_until(double t_end);  // steps while time < t_end - dt/2 and grains are in flight
 
-  [[nodiscard]] const System& system() const { return s_; }
-  [[nodiscard]] System& system() { return s_; }
+  // The state. The dormant grains' positions are brought up to date first (they move only when
+  // read: sync_dormant), so what a caller sees is exactly what stepping them would have given;
+  // hence system() is not free: loops that only need the clock use steps() and time().
+  [[nodiscard]] const System& system() const {
+    const_cast<Simulation*>(this)->sync_dormant();  // (logically const: the values are the same)
+    return s_;
+  }
+  [[nodiscard]] System& system() {
+    sync_dormant();
+    return s_;
+  }
+  [[nodiscard]] std::int64_t steps() const { return s_.step; }
+  [[nodiscard]] double time() const { return s_.time; }
   [[nodiscard]] const DemParams::Resolved& params() const { return p_; }
   [[nodiscard]] Eigen::Index in_flight() const { return in_flight_; }
 
@@ -200,7 +211,10 @@ class Simulation {
     }
   };
   class Work;  // one step's integration for the force engine (simulation.cpp)
-  void post_step(Scan& scan);  // scattering, then any wake the front calls for
+  void post_step(Scan& scan);
+  // Moves the dormant grains by the lazy_steps_ rigid steps of lazy_dx_ owed to them, bitwise as
+  // that many steps would (gj::repeat_add), and clears the debt.
+  void sync_dormant();  // scattering, then any wake the front calls for
   void scatter(std::vector<std::int32_t>& leaving);
   void freeze(Eigen::Index i);
   void check_guards() const;
@@ -224,6 +238,9 @@ class Simulation {
   double speed_ = 0;
   double h_cut_ = 0, t_cut_ = 0;
   std::vector<std::int32_t> dormant_list_;  // ascending
+  // Rigid steps of lazy_dx_ that the dormant grains' positions have not been given yet.
+  std::int64_t lazy_steps_ = 0;
+  Eigen::Vector3d lazy_dx_ = Eigen::Vector3d::Zero();
   double dormant_exit_ = -std::numeric_limits<double>::infinity();  // see dormant_exit_time()
   std::int64_t wakes_ = 0;
 };

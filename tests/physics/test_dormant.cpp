@@ -61,7 +61,8 @@ TEST_CASE("a jet in free flight sleeps and moves bitwise as if every grain were 
   auto grains = jet(5, 20, 3);
   // Straight down, its lowest grains cross the zone floor; flying obliquely (0.6, 0, -0.8) u0,
   // grains also leave through the side (the dormant grains' exit time is predicted, not checked
-  // each step: simulation.cpp).
+  // each step: simulation.cpp). Until then the dormant grains' steps are only counted, and
+  // applied whenever the positions are read (Simulation::sync_dormant).
   for (const bool oblique : {false, true})
   for (const auto integ : {Integrator::ab2, Integrator::vv}) {
     INFO("integrator " << to_string(integ) << (oblique ? ", oblique" : ""));
@@ -78,6 +79,8 @@ TEST_CASE("a jet in free flight sleeps and moves bitwise as if every grain were 
       rigid.step();
       for (auto& r : computed.take_scattered()) a.push_back(r);
       for (auto& r : rigid.take_scattered()) b.push_back(r);
+      // Dormant grains move only when their positions are read: read them now and then
+      if (k % 701 == 350) CHECK(computed.system().x == rigid.system().x);
     }
     REQUIRE(a.size() > 10);  // some grains have left through the floor (or the side)
     if (oblique) CHECK(std::any_of(a.begin(), a.end(), [](const ScatterRecord& r) { return r.position.z() > -3; }));
