@@ -124,7 +124,8 @@ void Simulation::init_wake() {
 }
 
 // The earliest time a dormant grain, moving on at u0, would leave the zone (infinity: never).
-// Wakes and scattering only remove dormant grains, so the value stays a safe lower bound.
+// Wakes and scattering only remove dormant grains, so the value stays a safe lower bound; each
+// wake computes it anew (later: the lowest dormant grains have woken).
 double Simulation::dormant_exit_time() const {
   const double inf = std::numeric_limits<double>::infinity();
   const Eigen::Vector3d& u = u_rigid_;
@@ -181,6 +182,7 @@ void Simulation::wake(double h_front) {
   }
   if (kept == dormant_list_.size()) return;
   dormant_list_.resize(kept);
+  dormant_exit_ = dormant_exit_time();  // (later now: the lowest dormant grains have woken)
   ++wakes_;
   rebuild_list();
 }
