@@ -303,8 +303,32 @@ class Simulation::Work final : public StepWork {
     const FrontScan scan = scan_;
     bool moved = t.moved, wake = t.wake;
     Integrate::Ahead ahead = t.ahead;
-    for (std::int64_t m = m0; m < m1; ++m)
-      if (in.update<Mode, Predict>(m, moved, ahead)) scan(m, in.moving[m], t.leaving, wake);
+    if constexpr (Mode == 0) {
+      // Runs of consecutive active particles (most of the awake grains), stepped over their
+      // contiguous storage at once; the inactive ones are skipped, as update() does.
+      const std::int32_t* moving = in.moving;
+      const char* active = in.active;
+      const Eigen::Index ng = in.n_grains;
+      std::int64_t m = m0;
+      while (m < m1) {
+        const std::int64_t i = moving[m];
+        if (!active[i]) {
+          ++m;
+          continue;
+        }
+        std::int64_t len = 1;
+        while (m + len < m1 && moving[m + len] == i + len && active[i + len] && (i + len < ng) == (i < ng)) ++len;
+        in.ab2_run(i, len);
+        for (std::int64_t k = 0; k < len; ++k) {
+          in.check<Predict>(i + k, moved, ahead);
+          scan(m + k, i + k, t.leaving, wake);
+        }
+        m += len;
+      }
+    } else {
+      for (std::int64_t m = m0; m < m1; ++m)
+        if (in.update<Mode, Predict>(m, moved, ahead)) scan(m, in.moving[m], t.leaving, wake);
+    }
     t.moved = moved;
     t.wake = wake;
     t.ahead = ahead;

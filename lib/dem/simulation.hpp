@@ -180,6 +180,55 @@ class Simulation {
       }
       return Mode != 2;
     }
+    // AB2 (mode 0) for `len` consecutive particles from index i, all active, all grains or all
+    // wall particles: the same arithmetic as update<0>, component by component, over their
+    // contiguous storage (which the compiler vectorises); check() then does the rest per particle.
+    void ab2_run(std::int64_t i, std::int64_t len) const {
+      const std::int64_t o = 3 * i, n = 3 * len;
+      double* __restrict xs = x + o;
+      const double* __restrict vs = v + o;
+      const double* __restrict as = a + o;
+      double* __restrict vn = v_prev + o;  // v(t - dt) in, v(t + dt) out
+      double* __restrict an = a_prev + o;  // a(t - dt) in, zero out
+      const double h = dt;
+      for (std::int64_t k = 0; k < n; ++k) {
+        const double vc = vs[k], ac = as[k];
+        xs[k] += h * (1.5 * vc - 0.5 * vn[k]);
+        vn[k] = vc + h * (1.5 * ac - 0.5 * an[k]);
+        an[k] = 0;
+      }
+      if (spin && i < n_grains) {
+        double* __restrict ws = w + o;
+        const double* __restrict al = alpha + o;
+        double* __restrict aln = alpha_prev + o;
+        for (std::int64_t k = 0; k < n; ++k) {
+          ws[k] += h * (1.5 * al[k] - 0.5 * aln[k]);
+          aln[k] = 0;
+        }
+      }
+    }
+    // After ab2_run: particle i's distance from its reference position, and with Predict where
+    // the next step will put it, as update<0, Predict> finds them.
+    template <bool Predict>
+    [[gnu::always_inline]] void check(std::int64_t i, bool& moved, Ahead& ahead) const {
+      const std::int64_t o = 3 * i;
+      double d2 = 0, n2 = 0, s2 = 0;
+      for (int c = 0; c < 3; ++c) {
+        const double dx = x[o + c] - x_ref[o + c];
+        d2 += dx * dx;
+        if constexpr (Predict) {
+          const double step = dt * (1.5 * v_prev[o + c] - 0.5 * v[o + c]);
+          const double dn = (x[o + c] + step) - x_ref[o + c];
+          n2 += dn * dn;
+          s2 += step * step;
+        }
+      }
+      if (d2 > limit) moved = true;
+      if constexpr (Predict) {
+        if (n2 > ahead_limit()) ahead.moved = true;
+        ahead.step2 = std::max(ahead.step2, s2);
+      }
+    }
   };
   // The scan itself, per awake particle i (entry m of System::moving) at the end of a step:
   // whether it leaves the zone, and whether it is a disturbed particle (a wall particle, or a grain
