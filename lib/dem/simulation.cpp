@@ -282,8 +282,8 @@ class Simulation::Work final : public StepWork {
   void merge(bool& moved, Integrate::Ahead& ahead, Scan& found) const {
     for (const auto& t : per_) {
       moved = moved || t.moved;
-      ahead.moved = ahead.moved || t.ahead.moved;
-      ahead.step2 = std::max(ahead.step2, t.ahead.step2);
+      ahead.d2 = std::max(ahead.d2, t.ahead.d2);
+      ahead.speed = std::max(ahead.speed, t.ahead.speed);
       found.leaving.insert(found.leaving.end(), t.leaving.begin(), t.leaving.end());
       found.wake = found.wake || t.wake;
     }
@@ -318,7 +318,7 @@ class Simulation::Work final : public StepWork {
         }
         std::int64_t len = 1;
         while (m + len < m1 && moving[m + len] == i + len && active[i + len] && (i + len < ng) == (i < ng)) ++len;
-        in.ab2_run(i, len);
+        in.ab2_run<Predict>(i, len, ahead);
         for (std::int64_t k = 0; k < len; ++k) {
           in.check<Predict>(i + k, moved, ahead);
           scan(m + k, i + k, t.leaving, wake);
@@ -434,11 +434,12 @@ void Simulation::step() {
   const auto wakes_before = wakes_;
   post_step(found);
   // Whether the next step may integrate inside the force pass: no particle will then be beyond
-  // half the skin from the reference positions of the list it will use. After a build here the
-  // reference is the current position, so one step's displacement decides; after a wake (new
-  // grains, whose next step was not predicted) the next step checks for itself.
-  list_holds_ = predict && wakes_ == wakes_before &&
-                (builds_ == builds_before ? !ahead.moved : !(ahead.step2 > in.ahead_limit()));
+  // half the skin from the reference positions of the list it will use (Integrate::Ahead; after
+  // a build here the reference is the current position). After a wake (new grains, not in the
+  // bound) the next step checks for itself. The margins cover the round-off of the bound.
+  const double reach = (builds_ == builds_before ? std::sqrt(ahead.d2) : 0.0) +
+                       std::sqrt(3.0) * dt * ahead.speed * (1 + 1e-12) + 1e-12;
+  list_holds_ = predict && wakes_ == wakes_before && reach < half_skin * (1 - 1e-9);
   check_guards();
 }
 

@@ -8,6 +8,7 @@
 //       w likewise with the angular acceleration; the first step is explicit Euler.
 //  vv   velocity Verlet: v' = v + dt/2 a(t); x += dt v'; a(t+dt) from (x, v'); v = v' + dt/2 a.
 #include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <limits>
 #include <memory>
@@ -118,9 +119,9 @@ class Simulation {
   // a_prev, alpha_prev now) and v_prev, a_prev, alpha_prev at the storage that receives the new
   // velocity and, zeroed once read, the next acceleration (System::v, a, alpha), which the
   // force pass sums into. Sets `moved` when the particle is more than half the skin from its
-  // reference position; with Predict (AB2 and Euler), also `ahead`: where the next AB2 step will
-  // put it, by the same arithmetic. Returns whether the particle was active (and, for AB2, is at
-  // the end of its step: post_step's scan follows).
+  // reference position; with Predict (AB2 and Euler), also `ahead`, from which step() bounds
+  // where the next AB2 step can put it. Returns whether the particle was active (and, for AB2,
+  // is at the end of its step: post_step's scan follows).
   struct Integrate {
     double *x, *v, *a, *v_prev, *a_prev, *w, *alpha, *alpha_prev;
     const double* x_ref;
@@ -129,18 +130,18 @@ class Simulation {
     double dt, limit;
     Eigen::Index n_grains;
     bool spin;
+    // The next AB2 step moves each component by dt |3/2 v(t + dt) - 1/2 v(t)| <= dt speed, so no
+    // particle gets farther from x_ref than sqrt(d2) + sqrt(3) dt speed.
     struct Ahead {
-      bool moved = false;  // some particle beyond half the skin from x_ref after the next step
-      double step2 = 0;    // the largest squared displacement of the next step
+      double d2 = 0;     // the largest squared distance from x_ref now
+      double speed = 0;  // the largest |3/2 v(t + dt) - 1/2 v(t)| of any component
     };
-    // (the prediction repeats the next step's arithmetic; the margin is to spare)
-    [[nodiscard]] double ahead_limit() const { return limit * (1 - 1e-9); }
     template <int Mode, bool Predict>
     [[gnu::always_inline]] bool update(std::int64_t m, bool& moved, Ahead& ahead) const {
       const auto i = moving[m];
       if (!active[i]) return false;
       const std::int64_t o = 3 * static_cast<std::int64_t>(i);
-      double d2 = 0, n2 = 0, s2 = 0;
+      double d2 = 0;
       for (int c = 0; c < 3; ++c) {
         const double vc = v[o + c], ac = a[o + c];
         if constexpr (Mode == 0) {
@@ -158,12 +159,7 @@ class Simulation {
         }
         const double dx = x[o + c] - x_ref[o + c];
         d2 += dx * dx;
-        if constexpr (Predict && Mode != 2) {
-          const double step = dt * (1.5 * v_prev[o + c] - 0.5 * vc);
-          const double dn = (x[o + c] + step) - x_ref[o + c];
-          n2 += dn * dn;
-          s2 += step * step;
-        }
+        if constexpr (Predict && Mode != 2) ahead.speed = std::max(ahead.speed, std::fabs(1.5 * v_prev[o + c] - 0.5 * vc));
       }
       if (spin && i < n_grains)
         for (int c = 0; c < 3; ++c) {
@@ -174,16 +170,14 @@ class Simulation {
           (Mode == 2 ? alpha : alpha_prev)[o + c] = 0;
         }
       if (d2 > limit) moved = true;
-      if constexpr (Predict && Mode != 2) {
-        if (n2 > ahead_limit()) ahead.moved = true;
-        ahead.step2 = std::max(ahead.step2, s2);
-      }
+      if constexpr (Predict && Mode != 2) ahead.d2 = std::max(ahead.d2, d2);
       return Mode != 2;
     }
     // AB2 (mode 0) for `len` consecutive particles from index i, all active, all grains or all
     // wall particles: the same arithmetic as update<0>, component by component, over their
     // contiguous storage (which the compiler vectorises); check() then does the rest per particle.
-    void ab2_run(std::int64_t i, std::int64_t len) const {
+    template <bool Predict>
+    void ab2_run(std::int64_t i, std::int64_t len, Ahead& ahead) const {
       const std::int64_t o = 3 * i, n = 3 * len;
       double* __restrict xs = x + o;
       const double* __restrict vs = v + o;
@@ -191,12 +185,16 @@ class Simulation {
       double* __restrict vn = v_prev + o;  // v(t - dt) in, v(t + dt) out
       double* __restrict an = a_prev + o;  // a(t - dt) in, zero out
       const double h = dt;
+      double speed = ahead.speed;
       for (std::int64_t k = 0; k < n; ++k) {
         const double vc = vs[k], ac = as[k];
         xs[k] += h * (1.5 * vc - 0.5 * vn[k]);
-        vn[k] = vc + h * (1.5 * ac - 0.5 * an[k]);
+        const double v_new = vc + h * (1.5 * ac - 0.5 * an[k]);
+        vn[k] = v_new;
         an[k] = 0;
+        if constexpr (Predict) speed = std::max(speed, std::fabs(1.5 * v_new - 0.5 * vc));
       }
+      ahead.speed = speed;
       if (spin && i < n_grains) {
         double* __restrict ws = w + o;
         const double* __restrict al = alpha + o;
@@ -207,27 +205,17 @@ class Simulation {
         }
       }
     }
-    // After ab2_run: particle i's distance from its reference position, and with Predict where
-    // the next step will put it, as update<0, Predict> finds them.
+    // After ab2_run: particle i's distance from its reference position, as update<0> finds it.
     template <bool Predict>
     [[gnu::always_inline]] void check(std::int64_t i, bool& moved, Ahead& ahead) const {
       const std::int64_t o = 3 * i;
-      double d2 = 0, n2 = 0, s2 = 0;
+      double d2 = 0;
       for (int c = 0; c < 3; ++c) {
         const double dx = x[o + c] - x_ref[o + c];
         d2 += dx * dx;
-        if constexpr (Predict) {
-          const double step = dt * (1.5 * v_prev[o + c] - 0.5 * v[o + c]);
-          const double dn = (x[o + c] + step) - x_ref[o + c];
-          n2 += dn * dn;
-          s2 += step * step;
-        }
       }
       if (d2 > limit) moved = true;
-      if constexpr (Predict) {
-        if (n2 > ahead_limit()) ahead.moved = true;
-        ahead.step2 = std::max(ahead.step2, s2);
-      }
+      if constexpr (Predict) ahead.d2 = std::max(ahead.d2, d2);
     }
   };
   // The scan itself, per awake particle i (entry m of System::moving) at the end of a step:
