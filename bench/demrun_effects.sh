@@ -6,7 +6,10 @@
 #   2. scaling: jets of 2,000 to 200,000 grains (longer and wider: D_jet x L = 10 x 20, 10 x 200,
 #      20 x 200, 32 x 200) on a 22 d target to T_SCALE (default 4: the impact and the crystal),
 #      every grain computed (--wake-tol 0) so that the cost per grain-step is the engine's own,
-#      and with the defaults.
+#      and with the defaults;
+#   3. the same jets in free flight (--gap 50: no grain reaches the target), every grain
+#      computed: the same work per grain whatever N (the crystal's pairs, the integration, the
+#      list builds), so any change of the cost per grain-step is the implementation's.
 # Prints medians of REPEAT (default 3) runs, one thread (THREADS), and the peak memory per grain.
 # Not part of ctest. Environment: BIN (build/bin), REPEAT, THREADS, T_EFFECTS, T_SCALE, WORK,
 # SIZES (e.g. "10x20 10x200" for a short version).
@@ -64,4 +67,13 @@ for s in $SIZES; do
   "$BIN/jetgen" --diameter "$d" --length "$l" --fill 0.9 --seed 11 -o "jet_$s.h5"
   run "D $d x L $l, all computed" "jet_$s.h5" --mu 0.2 --wake-tol 0 --t-end "$T_SCALE"
   run "D $d x L $l, defaults" "jet_$s.h5" --mu 0.2 --t-end "$T_SCALE"
+done
+
+echo
+echo "3. scaling in free flight (--gap 50, nothing touches), every grain computed, to t = $T_SCALE"
+header
+for s in $SIZES; do
+  d=${s%x*}; l=${s#*x}
+  "$BIN/jetgen" --diameter "$d" --length "$l" --fill 0.9 --seed 11 --gap 50 -o "free_$s.h5"
+  run "D $d x L $l, free flight" "free_$s.h5" --mu 0.2 --wake-tol 0 --t-end "$T_SCALE"
 done

@@ -277,8 +277,8 @@ class Simulation::Work final : public StepWork {
       if (scan.leaves(dormant[m])) leaving.push_back(dormant[m]);
     }
   }
-  // The merged findings: any particle beyond half the skin now, any that would be at the next
-  // step (Integrate::Ahead), the grains leaving, and whether a wake is due.
+  // The merged findings: any particle beyond half the skin now, the bound on the next step
+  // (Integrate::Ahead), the grains leaving, and whether a wake is due.
   void merge(bool& moved, Integrate::Ahead& ahead, Scan& found) const {
     for (const auto& t : per_) {
       moved = moved || t.moved;
