@@ -14,10 +14,8 @@
 #include <chrono>
 #include <span>
 
-#ifdef _OPENMP
-#include <omp.h>
-#endif
 
+#include "core/threads.hpp"
 #include "dem/balance.hpp"
 #include "dem/engine.hpp"
 #include "dem/kernels.hpp"
@@ -69,11 +67,7 @@ class Engine final : public ForceEngine {
     using Clock = std::chrono::steady_clock;
 #pragma omp parallel
     {
-      int team = 1, me = 0;
-#ifdef _OPENMP
-      team = omp_get_num_threads();
-      me = omp_get_thread_num();
-#endif
+      const auto [team, me] = this_team();
       for (int ch = me; ch < threads; ch += team) {
         const auto t0 = Clock::now();
         work.integrate(cuts[ch], cuts[ch + 1], me);
@@ -85,13 +79,6 @@ class Engine final : public ForceEngine {
   }
 
  private:
-  static int max_threads() {
-#ifdef _OPENMP
-    return omp_get_max_threads();
-#else
-    return 1;
-#endif
-  }
   void prepare(System& s) {
     const auto n_pairs = static_cast<Eigen::Index>(s.list.size());
     if (s.pair_force.cols() != n_pairs) s.pair_force.setZero(3, n_pairs);
@@ -372,11 +359,7 @@ class Engine final : public ForceEngine {
       const View s = shared;
       const double dt = step_dt;
       const char* direct = direct_of;
-      int team = 1, me = 0;
-#ifdef _OPENMP
-      team = omp_get_num_threads();
-      me = omp_get_thread_num();
-#endif
+      const auto [team, me] = this_team();
       if (work) {
         for (int ch = me; ch < chunks; ch += team) {
           const auto t0 = Clock::now();

@@ -1,13 +1,12 @@
 #include "dem/neighbor.hpp"
 
+#include "core/threads.hpp"
+
 #include <algorithm>
 #include <array>
 #include <cmath>
 #include <limits>
 
-#ifdef _OPENMP
-#include <omp.h>
-#endif
 
 namespace gj::dem {
 
@@ -138,11 +137,7 @@ PairList build_cell_list(const Eigen::Matrix3Xd& x, const std::vector<std::int32
   const double c2 = cutoff * cutoff;
 #pragma omp parallel
   {
-    int t = 0, threads = 1;
-#ifdef _OPENMP
-    t = omp_get_thread_num();
-    threads = omp_get_num_threads();
-#endif
+    const auto [threads, t] = this_team();
 #pragma omp single
     buffers.resize(threads);  // implicit barrier
     const std::int64_t m0 = grains_end * t / threads, m1 = grains_end * (t + 1) / threads;

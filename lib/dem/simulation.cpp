@@ -5,14 +5,11 @@
 #include <limits>
 #include <stdexcept>
 
-#ifdef _OPENMP
-#include <omp.h>
-#endif
-
 #include <fmt/format.h>
 
 #include "core/error.hpp"
 #include "core/repeat_add.hpp"
+#include "core/threads.hpp"
 
 namespace gj::dem {
 
@@ -348,10 +345,7 @@ void Simulation::step() {
   const double dt = p_.dt;
   const auto ng = static_cast<std::int64_t>(s_.n_grains);
   const bool euler = !s_.has_history, ab2 = p_.integrator == Integrator::ab2, spin = s_.has_spin;
-  int threads = 1;
-#ifdef _OPENMP
-  threads = omp_get_max_threads();
-#endif
+  const int threads = max_threads();
   // AB2 and Euler write the new velocity over v(t - dt) and the next acceleration over a(t - dt):
   // the buffers are swapped first, so that s_.v, s_.a, s_.alpha are where the step's results go.
   if (ab2) {

@@ -113,15 +113,16 @@ class Simulation {
     std::vector<std::int32_t> leaving;
     bool wake = false;
   };
-  // One integration step of awake particle m (an entry of System::moving); mode 0: AB2, 1: its
-  // first step (explicit Euler), 2: the first half of velocity Verlet. step() has swapped the
-  // buffers of AB2 and Euler before: v, a, alpha point at v(t), a(t), alpha(t) (System::v_prev,
-  // a_prev, alpha_prev now) and v_prev, a_prev, alpha_prev at the storage that receives the new
-  // velocity and, zeroed once read, the next acceleration (System::v, a, alpha), which the
-  // force pass sums into. Sets `moved` when the particle is more than half the skin from its
-  // reference position; with Predict (AB2 and Euler), also `ahead`, from which step() bounds
-  // where the next AB2 step can put it. Returns whether the particle was active (and, for AB2,
-  // is at the end of its step: post_step's scan follows).
+  // One integration step of awake particles. Mode 0, AB2: runs of consecutive ones (ab2_run),
+  // then check() per particle. Otherwise particle m (an entry of System::moving) alone,
+  // update(): mode 1, AB2's first step (explicit Euler); 2, the first half of velocity Verlet.
+  // step() has swapped the buffers of AB2 and Euler before: v, a, alpha point at v(t), a(t),
+  // alpha(t) (System::v_prev, a_prev, alpha_prev now) and v_prev, a_prev, alpha_prev at the
+  // storage that receives the new velocity and, zeroed once read, the next acceleration
+  // (System::v, a, alpha), which the force pass sums into. Sets `moved` when a particle is more
+  // than half the skin from its reference position; with Predict (AB2 and Euler), also `ahead`,
+  // from which step() bounds where the next AB2 step can put it. update() returns whether the
+  // particle was active (and, for Euler, is at the end of its step: post_step's scan follows).
   struct Integrate {
     double *x, *v, *a, *v_prev, *a_prev, *w, *alpha, *alpha_prev;
     const double* x_ref;
@@ -144,11 +145,8 @@ class Simulation {
       double d2 = 0;
       for (int c = 0; c < 3; ++c) {
         const double vc = v[o + c], ac = a[o + c];
-        if constexpr (Mode == 0) {
-          x[o + c] += dt * (1.5 * vc - 0.5 * v_prev[o + c]);
-          v_prev[o + c] = vc + dt * (1.5 * ac - 0.5 * a_prev[o + c]);  // v(t + dt)
-          a_prev[o + c] = 0;  // becomes a, which the force pass sums into
-        } else if constexpr (Mode == 1) {
+        static_assert(Mode == 1 || Mode == 2, "AB2 steps go through ab2_run and check");
+        if constexpr (Mode == 1) {
           x[o + c] += dt * vc;
           v_prev[o + c] = vc + dt * ac;
           a_prev[o + c] = 0;
@@ -164,7 +162,6 @@ class Simulation {
       if (spin && i < n_grains)
         for (int c = 0; c < 3; ++c) {
           const double al = alpha[o + c];
-          if constexpr (Mode == 0) w[o + c] += dt * (1.5 * al - 0.5 * alpha_prev[o + c]);
           if constexpr (Mode == 1) w[o + c] += dt * al;
           if constexpr (Mode == 2) w[o + c] += 0.5 * dt * al;
           (Mode == 2 ? alpha : alpha_prev)[o + c] = 0;
@@ -174,8 +171,9 @@ class Simulation {
       return Mode != 2;
     }
     // AB2 (mode 0) for `len` consecutive particles from index i, all active, all grains or all
-    // wall particles: the same arithmetic as update<0>, component by component, over their
-    // contiguous storage (which the compiler vectorises); check() then does the rest per particle.
+    // wall particles, component by component over their contiguous storage (which the compiler
+    // vectorises): x += dt (3/2 v - 1/2 v_prev), v_new = v + dt (3/2 a - 1/2 a_prev), the next
+    // acceleration's storage zeroed; check() then does the rest per particle.
     template <bool Predict>
     void ab2_run(std::int64_t i, std::int64_t len, Ahead& ahead) const {
       const std::int64_t o = 3 * i, n = 3 * len;
@@ -205,7 +203,7 @@ class Simulation {
         }
       }
     }
-    // After ab2_run: particle i's distance from its reference position, as update<0> finds it.
+    // After ab2_run: particle i's distance from its reference position, as update() finds it.
     template <bool Predict>
     [[gnu::always_inline]] void check(std::int64_t i, bool& moved, Ahead& ahead) const {
       const std::int64_t o = 3 * i;

@@ -1,0 +1,30 @@
+#pragma once
+// The OpenMP team, whether or not the build has OpenMP (then one thread).
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
+namespace gj {
+
+// The threads a parallel region started now would get.
+inline int max_threads() {
+#ifdef _OPENMP
+  return omp_get_max_threads();
+#else
+  return 1;
+#endif
+}
+
+// Inside a parallel region: its size and this thread's number.
+struct Team {
+  int size = 1, me = 0;
+};
+inline Team this_team() {
+#ifdef _OPENMP
+  return {omp_get_num_threads(), omp_get_thread_num()};
+#else
+  return {};
+#endif
+}
+
+}  // namespace gj
