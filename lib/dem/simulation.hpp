@@ -184,6 +184,9 @@ class Simulation {
       double* __restrict an = a_prev + o;  // a(t - dt) in, zero out
       const double h = dt;
       double speed = ahead.speed;
+      // (The max is exact in any order, and without the reduction clause GCC would not vectorise
+      // the loop with it: the prediction's loop then ran at scalar speed.)
+#pragma omp simd reduction(max : speed)
       for (std::int64_t k = 0; k < n; ++k) {
         const double vc = vs[k], ac = as[k];
         xs[k] += h * (1.5 * vc - 0.5 * vn[k]);
