@@ -72,11 +72,13 @@ PairList build_cell_list(const Eigen::Matrix3Xd& x, const std::vector<char>& act
 }
 
 PairList build_cell_list(const Eigen::Matrix3Xd& x, const std::vector<std::int32_t>& members,
-                         Eigen::Index n_grains, double cutoff) {
+                         Eigen::Index n_grains, double cutoff, Eigen::Matrix3Xd reuse) {
   const Eigen::Index n = x.cols();
   PairList list;
   list.cutoff = cutoff;
-  list.x_ref = x;
+  list.x_ref = std::move(reuse);
+  list.x_ref.resize(3, n);  // (a no-op at the same size)
+  for (const auto i : members) list.x_ref.col(i) = x.col(i);
   if (members.empty()) {
     finish(list, Rows(n));
     return list;

@@ -20,16 +20,18 @@ struct PairList {
   std::vector<std::int32_t> partner;  // [pairs]
   std::vector<std::int32_t> rstart;   // [n + 1]
   std::vector<std::int32_t> rslot;    // [pairs]: pair slots, grouped by partner
-  Eigen::Matrix3Xd x_ref;             // positions at the build
+  Eigen::Matrix3Xd x_ref;             // positions at the build of the listed particles (other
+                                      // columns unspecified); 3 x n
   double cutoff = 0;                  // d + skin
   [[nodiscard]] std::size_t size() const { return partner.size(); }
   [[nodiscard]] Eigen::Index particles() const { return static_cast<Eigen::Index>(start.size()) - 1; }
 };
 
 // Pairs of the listed particles (`members`: indices ascending) with |x_i - x_j| < cutoff, not
-// both wall particles. Rows of particles not in `members` are empty.
+// both wall particles. Rows of particles not in `members` are empty. `reuse` lends its storage
+// to x_ref (a previous list's, to spare the allocation: only the members' columns are copied).
 PairList build_cell_list(const Eigen::Matrix3Xd& x, const std::vector<std::int32_t>& members,
-                         Eigen::Index n_grains, double cutoff);
+                         Eigen::Index n_grains, double cutoff, Eigen::Matrix3Xd reuse = {});
 // The same for the particles whose `active` flag is set.
 PairList build_cell_list(const Eigen::Matrix3Xd& x, const std::vector<char>& active,
                          Eigen::Index n_grains, double cutoff);

@@ -220,7 +220,7 @@ void Simulation::rebuild_list() {
     if (s_.active[i] && !s_.dormant[i]) s_.moving.push_back(static_cast<std::int32_t>(i));
   s_.moving_grains = s_.moving.size();
   for (Eigen::Index q = 0; q < s_.n_wall; ++q) s_.moving.push_back(static_cast<std::int32_t>(s_.n_grains + q));
-  PairList next = build_cell_list(s_.x, s_.moving, s_.n_grains, kDiameter + p_.skin);
+  PairList next = build_cell_list(s_.x, s_.moving, s_.n_grains, kDiameter + p_.skin, std::move(s_.list.x_ref));
   // The whole contact state follows its pair into the new slots (springs, flags and the forces
   // of the last computation, which the virial of a frame reads), so a build at any moment leaves
   // the system as it was.
