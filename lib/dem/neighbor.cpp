@@ -124,63 +124,90 @@ PairList build_cell_list(const Eigen::Matrix3Xd& x, const std::vector<std::int32
   }
   for (std::int64_t c = 0; c < n_cells; ++c) cell_start[c + 1] += cell_start[c];
   std::vector<std::int32_t> in_cell(members.size());
+  std::vector<std::int64_t> sorted_cell(members.size());  // the cell of in_cell[a]
   {
     std::vector<std::int32_t> fill(cell_start.begin(), cell_start.end() - 1);
-    for (std::size_t m = 0; m < members.size(); ++m) in_cell[fill[cell_of[m]]++] = members[m];
+    for (std::size_t m = 0; m < members.size(); ++m) {
+      const auto a = fill[cell_of[m]]++;
+      in_cell[a] = members[m];
+      sorted_cell[a] = cell_of[m];
+    }
   }
 
-  // Each grain looks at the 27 cells around its own; wall particles only pair with grains. The
-  // grain members (a prefix, indices ascending) are split into one contiguous range per thread,
-  // each writing its rows into its own buffer: concatenated in thread order they are the CSR rows.
-  const auto grains_end = static_cast<std::int64_t>(
-      std::lower_bound(members.begin(), members.end(), static_cast<std::int32_t>(n_grains)) - members.begin());
-  std::vector<std::int32_t> count(members.size(), 0);
-  std::vector<std::vector<std::int32_t>> buffers;
+  // Each pair of cells is visited once: a particle looks at the members after it in its own cell
+  // and at the 13 cells "ahead" of its own (a half of the 26 around it: +z, or the same z and
+  // +y, or the same z and y and +x), so each pair of members is tested once, by whichever comes
+  // first in cell order. Wall-wall pairs are skipped. The pairs found go to row min(i, j) (i < j
+  // in the list); each row is then sorted. The pair set is exactly that of testing every j > i:
+  // the squared distance is the same whichever of the two is first (d and -d square alike).
+  // The members in cell order are split into one contiguous range per thread, each writing its
+  // pairs into its own buffer.
+  const auto ng32 = static_cast<std::int32_t>(n_grains);
   const double c2 = cutoff * cutoff;
+  const auto n_sorted = static_cast<std::int64_t>(members.size());
+  std::vector<std::vector<std::array<std::int32_t, 2>>> buffers;
 #pragma omp parallel
   {
     const auto [threads, t] = this_team();
 #pragma omp single
     buffers.resize(threads);  // implicit barrier
-    const std::int64_t m0 = grains_end * t / threads, m1 = grains_end * (t + 1) / threads;
+    const std::int64_t a0 = n_sorted * t / threads, a1 = n_sorted * (t + 1) / threads;
     auto& out = buffers[t];
-    // Every candidate is written and kept (the length advances) only when it is a partner: no
-    // branch on the comparisons, which half the candidates (j < i) fail at random.
-    out.resize(static_cast<std::size_t>(m1 - m0) * 8 + 64);
+    // Every candidate is written and kept (the length advances) only when it is a pair: no
+    // branch on the comparison, which most candidates fail at random.
+    out.resize(static_cast<std::size_t>(a1 - a0) * 4 + 64);
     std::size_t len = 0;
     const double* px = x.data();
-    for (std::int64_t m = m0; m < m1; ++m) {
-      const auto i = members[m];
+    auto test = [&](std::int32_t i, double xi0, double xi1, double xi2, bool wall_i, std::int32_t k0, std::int32_t k1) {
+      if (len + static_cast<std::size_t>(k1 - k0) > out.size()) out.resize(2 * out.size() + static_cast<std::size_t>(k1 - k0));
+      std::array<std::int32_t, 2>* dst = out.data();
+      for (auto k = k0; k < k1; ++k) {
+        const std::int32_t j = in_cell[k];
+        const double d0 = xi0 - px[3 * j], d1 = xi1 - px[3 * j + 1], d2 = xi2 - px[3 * j + 2];
+        dst[len] = {std::min(i, j), std::max(i, j)};
+        len += static_cast<std::size_t>((d0 * d0 + d1 * d1 + d2 * d2 < c2) & !(wall_i & (j >= ng32)));
+      }
+    };
+    for (std::int64_t a = a0; a < a1; ++a) {
+      const std::int32_t i = in_cell[a];
       const double xi0 = px[3 * i], xi1 = px[3 * i + 1], xi2 = px[3 * i + 2];
-      const std::size_t row = len;
-      const std::int64_t ci[3] = {coord(i, 0), coord(i, 1), coord(i, 2)};
-      for (std::int64_t cz = std::max<std::int64_t>(ci[2] - 1, 0); cz <= std::min(ci[2] + 1, dims[2] - 1); ++cz)
-        for (std::int64_t cy = std::max<std::int64_t>(ci[1] - 1, 0); cy <= std::min(ci[1] + 1, dims[1] - 1); ++cy) {
-          const auto x0 = cell_index(std::max<std::int64_t>(ci[0] - 1, 0), cy, cz);
-          const auto x1 = cell_index(std::min(ci[0] + 1, dims[0] - 1), cy, cz);
-          // the cells of one row of x are contiguous: one range of members
-          const auto k0 = cell_start[x0], k1 = cell_start[x1 + 1];
-          if (len + static_cast<std::size_t>(k1 - k0) > out.size()) out.resize(2 * out.size() + static_cast<std::size_t>(k1 - k0));
-          std::int32_t* dst = out.data();
-          for (auto k = k0; k < k1; ++k) {
-            const std::int32_t j = in_cell[k];
-            const double d0 = xi0 - px[3 * j], d1 = xi1 - px[3 * j + 1], d2 = xi2 - px[3 * j + 2];
-            dst[len] = j;
-            len += static_cast<std::size_t>((j > i) & (d0 * d0 + d1 * d1 + d2 * d2 < c2));
-          }
-        }
-      std::sort(out.begin() + static_cast<std::ptrdiff_t>(row), out.begin() + static_cast<std::ptrdiff_t>(len));
-      count[m] = static_cast<std::int32_t>(len - row);
+      const bool wall_i = i >= ng32;
+      const std::int64_t c = sorted_cell[a];
+      const std::int64_t cx = c % dims[0], cy = (c / dims[0]) % dims[1], cz = c / (dims[0] * dims[1]);
+      // the rest of its own cell, and the next cell along x
+      test(i, xi0, xi1, xi2, wall_i, static_cast<std::int32_t>(a + 1),
+           cell_start[cx + 1 < dims[0] ? c + 2 : c + 1]);
+      // the rows of x cells ahead: (y + 1, z), then (y - 1 .. y + 1, z + 1)
+      auto row = [&](std::int64_t y, std::int64_t z) {
+        if (y < 0 || y >= dims[1] || z >= dims[2]) return;
+        const auto x0 = cell_index(std::max<std::int64_t>(cx - 1, 0), y, z);
+        const auto x1 = cell_index(std::min(cx + 1, dims[0] - 1), y, z);
+        test(i, xi0, xi1, xi2, wall_i, cell_start[x0], cell_start[x1 + 1]);
+      };
+      row(cy + 1, cz);
+      for (std::int64_t y = cy - 1; y <= cy + 1; ++y) row(y, cz + 1);
     }
     out.resize(len);
   }
 
+  // Rows by counting sort on the first index, then each row sorted.
   list.start.assign(n + 1, 0);
-  for (std::size_t m = 0; m < members.size(); ++m) list.start[members[m] + 1] = count[m];
+  for (const auto& b : buffers)
+    for (const auto& pr : b) ++list.start[pr[0] + 1];
   for (Eigen::Index i = 0; i < n; ++i) list.start[i + 1] += list.start[i];
-  list.partner.clear();
-  list.partner.reserve(list.start.back());
-  for (const auto& b : buffers) list.partner.insert(list.partner.end(), b.begin(), b.end());
+  list.partner.resize(list.start.back());
+  {
+    std::vector<std::int32_t> fill(list.start.begin(), list.start.end() - 1);
+    for (const auto& b : buffers)
+      for (const auto& pr : b) list.partner[fill[pr[0]]++] = pr[1];
+  }
+  const auto n_rows = static_cast<std::int64_t>(  // the grain members: rows are theirs only
+      std::lower_bound(members.begin(), members.end(), ng32) - members.begin());
+#pragma omp parallel for schedule(static)
+  for (std::int64_t m = 0; m < n_rows; ++m) {
+    const auto i = members[m];
+    std::sort(list.partner.begin() + list.start[i], list.partner.begin() + list.start[i + 1]);
+  }
   reverse_index(list);
   return list;
 }
