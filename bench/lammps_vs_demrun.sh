@@ -21,7 +21,8 @@
 # Not part of ctest. Environment: BIN (build/bin), STEPS (125000; CI may run 2000), REPEAT (3),
 # THREADS ("1 2", demrun; "" runs none and keeps WORK's traj.h5 for the scene check), RANKS ("1 2",
 # LAMMPS; more than 1 needs MPI), LMP (lmp), WORK (scratch folder),
-# FRAME_DT (demrun's frames, default 25: LAMMPS writes no trajectory, so demrun writes few).
+# FRAME_DT (demrun's frames, default 25: LAMMPS writes no trajectory, so demrun writes few),
+# CORE_CHECK (1: time one job on each core per round, see core_check).
 set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
 die() { echo "lammps_vs_demrun: $*" >&2; exit 1; }
@@ -52,6 +53,22 @@ if grep -q "MPI v" <<<"$lmp_help"; then
 fi
 lmp_version=$(grep -m1 "Large-scale Atomic" <<<"$lmp_help" | sed 's/^.*Simulator - /LAMMPS /' || true)
 lmp_version=${lmp_version:-LAMMPS}
+
+# The two cores of this machine can differ in speed for memory-heavy work, and which is slower
+# changes by the minute (README, "Performance"): each round also runs the same one-thread demrun
+# job (the scene to t = 10) on both cores at once and prints the two times, which a two-thread
+# run's speed-up is bounded by (1 + slow/fast). CORE_CHECK=0 skips it.
+core_check() {
+  [ "${CORE_CHECK:-1}" = 1 ] && [ "$(nproc)" -ge 2 ] && command -v taskset >/dev/null || return 0
+  local c
+  for c in 0 1; do
+    taskset -c "$c" /usr/bin/time -f "%e" -o "core$c.txt" "$BIN/demrun" --jet jet.h5 --wall wall.h5 --t-end 10 \
+      --threads 1 --frame-dt 25 --dt "$DT" --progress none -o "core$c.h5" >/dev/null 2>&1 &
+  done
+  wait
+  echo "cores (the same one-thread demrun to t = 10 on both at once): core 0 $(cat core0.txt) s, core 1 $(cat core1.txt) s"
+  rm -f core0.h5 core1.h5
+}
 
 # --- the rounds: demrun (bench/demrun_standard.sh, which also makes jet.h5 and wall.h5 in WORK),
 # then LAMMPS on the same grains and wall ------------------------------------------------------------
@@ -89,6 +106,7 @@ for round in $(seq "$REPEAT"); do
     TSV=$WORK/round.tsv bash "$here/demrun_standard.sh"
   sed "s/^/$round\t/" "$WORK/round.tsv" >> "$WORK/demrun.tsv"
   cd "$WORK"
+  core_check
   if [ "$round" = 1 ]; then
     read -r n_grains n_wall n_links r_tar < <($PY "$here/lammps/h5_to_data.py" jet.h5 wall.h5 -o standard.data)
     rzone=$($PY -c "print($r_tar + 5)")
