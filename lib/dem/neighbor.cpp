@@ -59,6 +59,17 @@ PairList build_brute_force(const Eigen::Matrix3Xd& x, const std::vector<char>& a
   return list;
 }
 
+PairList list_of_pairs(Eigen::Index n, std::span<const std::array<std::int32_t, 2>> pairs) {
+  PairList list;
+  list.start.assign(static_cast<std::size_t>(n) + 1, 0);
+  for (const auto& pr : pairs) ++list.start[pr[0] + 1];
+  for (Eigen::Index i = 0; i < n; ++i) list.start[i + 1] += list.start[i];
+  list.partner.resize(pairs.size());
+  std::vector<std::int32_t> fill(list.start.begin(), list.start.end() - 1);
+  for (const auto& pr : pairs) list.partner[fill[pr[0]]++] = pr[1];
+  return list;
+}
+
 std::vector<std::int32_t> members_of(const std::vector<char>& flags) {
   std::vector<std::int32_t> m;
   for (std::size_t i = 0; i < flags.size(); ++i)
@@ -190,16 +201,13 @@ PairList build_cell_list(const Eigen::Matrix3Xd& x, const std::vector<std::int32
     out.resize(len);
   }
 
-  // Rows by counting sort on the first index, then each row sorted.
-  list.start.assign(n + 1, 0);
-  for (const auto& b : buffers)
-    for (const auto& pr : b) ++list.start[pr[0] + 1];
-  for (Eigen::Index i = 0; i < n; ++i) list.start[i + 1] += list.start[i];
-  list.partner.resize(list.start.back());
+  // The rows, then each row sorted.
+  std::vector<std::array<std::int32_t, 2>> pairs = std::move(buffers[0]);
+  for (std::size_t t = 1; t < buffers.size(); ++t) pairs.insert(pairs.end(), buffers[t].begin(), buffers[t].end());
   {
-    std::vector<std::int32_t> fill(list.start.begin(), list.start.end() - 1);
-    for (const auto& b : buffers)
-      for (const auto& pr : b) list.partner[fill[pr[0]]++] = pr[1];
+    PairList rows = list_of_pairs(n, pairs);
+    list.start = std::move(rows.start);
+    list.partner = std::move(rows.partner);
   }
   const auto n_rows = static_cast<std::int64_t>(  // the grain members: rows are theirs only
       std::lower_bound(members.begin(), members.end(), ng32) - members.begin());

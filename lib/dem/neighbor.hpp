@@ -8,7 +8,9 @@
 // Layout (CSR): the partners of i are partner[start[i] .. start[i+1]), ascending. The reverse
 // index lists, for each j, the pair slots k where j is the partner (ascending i), so forces can be
 // gathered per particle in a fixed order: results do not depend on the number of threads.
+#include <array>
 #include <cstdint>
+#include <span>
 #include <vector>
 
 #include <Eigen/Core>
@@ -32,6 +34,11 @@ struct PairList {
 // to x_ref (a previous list's, to spare the allocation: only the members' columns are copied).
 PairList build_cell_list(const Eigen::Matrix3Xd& x, const std::vector<std::int32_t>& members,
                          Eigen::Index n_grains, double cutoff, Eigen::Matrix3Xd reuse = {});
+// A list of n particles whose rows hold the given pairs (i, j), i < j: start and partner by
+// counting sort on i, each row in the pairs' order (pairs sorted by (i, j) give sorted rows, and
+// pair m then sits in slot m). No reverse index (reverse_index of a finished list is the
+// caller's), no x_ref.
+PairList list_of_pairs(Eigen::Index n, std::span<const std::array<std::int32_t, 2>> pairs);
 // The same for the particles whose `active` flag is set.
 PairList build_cell_list(const Eigen::Matrix3Xd& x, const std::vector<char>& active,
                          Eigen::Index n_grains, double cutoff);

@@ -568,23 +568,12 @@ void Simulation::contact_history(std::vector<std::array<std::int32_t, 2>>& pairs
 
 void Simulation::restore(const std::vector<std::array<std::int32_t, 2>>& pairs,
                          const std::vector<double>& springs) {
-  // A list holding exactly the checkpointed pairs, then remapped onto a fresh list.
+  // A list holding exactly the checkpointed pairs, then remapped onto a fresh list. The pairs
+  // come sorted by (i, j) (demrun checks), so pair m is slot m and its springs go there as they are.
   const int h = engine_->history_size();
-  PairList old;
-  old.start.assign(s_.size() + 1, 0);
-  for (const auto& [i, j] : pairs) ++old.start[i + 1];
-  for (Eigen::Index i = 0; i < s_.size(); ++i) old.start[i + 1] += old.start[i];
-  old.partner.resize(pairs.size());
-  std::vector<double> hist(pairs.size() * h);
-  std::vector<std::int32_t> fill(old.start.begin(), old.start.end() - 1);
-  for (std::size_t m = 0; m < pairs.size(); ++m) {  // pairs come sorted by (i, j)
-    const auto k = fill[pairs[m][0]]++;
-    old.partner[k] = pairs[m][1];
-    std::copy_n(springs.begin() + static_cast<std::ptrdiff_t>(m * h), h, hist.begin() + static_cast<std::ptrdiff_t>(k * h));
-  }
-  s_.list = std::move(old);
+  s_.list = list_of_pairs(s_.size(), pairs);
   ++s_.list_version;
-  s_.history = std::move(hist);
+  s_.history.assign(springs.begin(), springs.begin() + static_cast<std::ptrdiff_t>(pairs.size() * h));
   s_.touching.assign(pairs.size(), 1);  // the checkpointed pairs were in contact
   // Their forces are recomputed by the next step; until then no slot may hold a stale one.
   s_.pair_force.setZero(3, static_cast<Eigen::Index>(pairs.size()));

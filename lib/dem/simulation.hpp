@@ -83,7 +83,8 @@ class Simulation {
   [[nodiscard]] std::int64_t fused_steps() const { return fused_steps_; }
 
   // After a resume: rebuilds the pair list from the restored state and puts back the springs of
-  // the pairs in contact (the accelerations are restored by the caller, not recomputed).
+  // the pairs in contact (the accelerations are restored by the caller, not recomputed). The
+  // pairs (i < j) come sorted by (i, j), history_size() springs each.
   void restore(const std::vector<std::array<std::int32_t, 2>>& pairs, const std::vector<double>& springs);
 
   // The dormant crystal (simulation.cpp explains it): which grains are dormant, and the cut
