@@ -561,8 +561,10 @@ void run_demrun(const RunOptions& opt, const io::Provenance& prov) {
   if (pmode != Progress::Mode::none) {
     std::string how = fmt::format("{} pair-list builds", sim.list_builds());
     if (set.params.wake_tol > 0 && progress.grain_steps() > 0)
-      how = fmt::format("dormant crystal (--wake-tol {:g}): {:.1f}% of the grain-steps in flight computed, {} wakes; {}",
-                        set.params.wake_tol, 100 * awake_steps / progress.grain_steps(), sim.wakes(), how);
+      how = fmt::format("dormant crystal (--wake-tol {:g}): {:.1f}% of the grain-steps in flight computed, {} wakes "
+                        "(largest overlap of a woken grain {:.2g} d); {}",
+                        set.params.wake_tol, 100 * awake_steps / progress.grain_steps(), sim.wakes(),
+                        sim.max_wake_overlap(), how);
     std::fprintf(stderr, "%s: %s\n", prov.tool.c_str(), how.c_str());
   }
   if (!finished) {

@@ -167,11 +167,13 @@ void Simulation::wake(double h_front) {
   h_cut_ = h_front + p_.wake_margin;
   t_cut_ = s_.time;
   std::size_t kept = 0;
+  std::vector<char> woken(s_.n_grains, 0);
   for (const auto i : dormant_list_) {
     if (upstream_.dot(s_.x.col(i)) > h_cut_) {
       dormant_list_[kept++] = i;
       continue;
     }
+    woken[i] = 1;
     s_.dormant[i] = 0;
     s_.v_prev.col(i) = u_rigid_;
     s_.a_prev.col(i).setZero();
@@ -182,6 +184,22 @@ void Simulation::wake(double h_front) {
   dormant_exit_ = dormant_exit_time();  // (later now: the lowest dormant grains have woken)
   ++wakes_;
   rebuild_list();
+  // What the wake releases: the woken grains' overlaps with particles that were awake (a
+  // contact force left out while they slept; see the top of this section).
+  const auto& L = s_.list;
+  const Eigen::Index ng = s_.n_grains;
+  double overlap = 0;
+  for (std::size_t m = 0; m < s_.moving_grains; ++m) {
+    const auto i = s_.moving[m];
+    for (auto k = L.start[i]; k < L.start[i + 1]; ++k) {
+      const auto j = L.partner[k];
+      if (woken[i] == (j < ng && woken[j])) continue;
+      const double r2 = (s_.x.col(i) - s_.x.col(j)).squaredNorm();
+      if (r2 < kDiameter * kDiameter) overlap = std::max(overlap, kDiameter - std::sqrt(r2));
+    }
+  }
+  last_wake_overlap_ = overlap;
+  max_wake_overlap_ = std::max(max_wake_overlap_, overlap);
 }
 
 Simulation::WakeState Simulation::wake_state() const { return {s_.dormant, h_cut_, t_cut_}; }

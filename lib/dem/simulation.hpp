@@ -99,6 +99,10 @@ class Simulation {
   void restore_wake(const WakeState& w);
   [[nodiscard]] Eigen::Index dormant_count() const { return static_cast<Eigen::Index>(dormant_list_.size()); }
   [[nodiscard]] std::int64_t wakes() const { return wakes_; }
+  // The largest overlap between a grain woken by the last wake (by any wake of this process)
+  // and a particle that was awake: the contact left out while it slept, released as it wakes.
+  [[nodiscard]] double last_wake_overlap() const { return last_wake_overlap_; }
+  [[nodiscard]] double max_wake_overlap() const { return max_wake_overlap_; }
   // The springs of the pairs in contact, for a checkpoint.
   void contact_history(std::vector<std::array<std::int32_t, 2>>& pairs, std::vector<double>& springs) const;
 
@@ -282,6 +286,7 @@ class Simulation {
   Eigen::Vector3d lazy_dx_ = Eigen::Vector3d::Zero();
   double dormant_exit_ = -std::numeric_limits<double>::infinity();  // see dormant_exit_time()
   std::int64_t wakes_ = 0;
+  double last_wake_overlap_ = 0, max_wake_overlap_ = 0;
 };
 
 }  // namespace gj::dem

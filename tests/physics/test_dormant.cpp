@@ -173,3 +173,44 @@ TEST_CASE("grains that touch, feel gravity or move otherwise never sleep", "[phy
     CHECK(sim.dormant_count() == 0);
   }
 }
+
+TEST_CASE("a wake reports the overlap its woken grains had with the awake particles", "[physics][dormant]") {
+  // The contact force between an awake grain and a dormant one is left out while the grain
+  // sleeps; the overlap built up by then is released as it wakes (Simulation::wake). Checked
+  // against every pair of a woken grain and a particle awake before the wake, by brute force.
+  const auto grains = jet(5, 30, 5);
+  const auto wall = wall_input(target(11));
+  for (const double tol : {1e-4, 1e-8}) {
+    INFO("wake_tol " << tol);
+    Simulation sim(params(tol, true), grains, wall, Zone{10.5, -5});
+    const auto ng = grains.size();
+    int checked = 0;
+    double largest = 0;
+    while (sim.system().time < 30) {
+      const std::vector<char> dormant_before = sim.system().dormant;
+      const std::vector<char> active_before = sim.system().active;
+      const auto wakes_before = sim.wakes();
+      sim.step();
+      if (sim.wakes() == wakes_before) continue;
+      REQUIRE(sim.wakes() == wakes_before + 1);
+      const auto& s = sim.system();
+      double overlap = 0;
+      for (Eigen::Index i = 0; i < ng; ++i) {
+        if (!(dormant_before[i] && !s.dormant[i] && s.active[i])) continue;  // woken now
+        for (Eigen::Index j = 0; j < s.size(); ++j) {
+          const bool was_awake = j >= ng || (!dormant_before[j] && active_before[j] && s.active[j]);
+          if (!was_awake) continue;
+          const double r2 = (s.x.col(i) - s.x.col(j)).squaredNorm();
+          if (r2 < 1) overlap = std::max(overlap, 1 - std::sqrt(r2));
+        }
+      }
+      CHECK(sim.last_wake_overlap() == overlap);
+      largest = std::max(largest, overlap);
+      ++checked;
+    }
+    CHECK(checked > 1);
+    CHECK(sim.max_wake_overlap() == largest);
+    INFO("largest overlap at a wake " << largest << " d over " << checked << " wakes");
+    CHECK(largest < 0.2);  // (the run's overlap limit)
+  }
+}
