@@ -71,8 +71,13 @@ Simulation::Simulation(const DemParams::Resolved& params, const ParticleSet& gra
 // along) and the pair list is rebuilt. A disturbance advances by less than a grain diameter per
 // step (a contact needs a distance below d), so a disturbed grain never comes within d of a
 // dormant one. What this leaves out: the contact forces between the awake crystal ahead of the
-// front and the dormant grains, which come only from disturbances below wake_tol. wake_tol = 0
-// turns it off; gravity (a != 0) and grains that touch or move at other velocities never sleep.
+// front and the dormant grains, which come only from disturbances below wake_tol. Over the time
+// the cut waits, though, the awake grains below it (slower by up to wake_tol) are run into by the
+// rigid crystal: the overlap grows to ~1e-3 d in the standard scene, and released at once it
+// would be a pulse far above wake_tol. So a wake moves the woken and the dormant grains back
+// along the jet, rigidly, until every overlap of a woken grain with the grains awake before is
+// down to what wake_tol allows (wake()). wake_tol = 0 turns it all off; gravity (a != 0) and
+// grains that touch or move at other velocities never sleep.
 //
 // The default wake_tol = 1e-4 leaves out velocity deviations below 1e-4 u0 in the incoming
 // crystal (kinetic energy below 1e-8 of the jet's, temperatures below 1e-8 u0^2 where the flow
@@ -184,22 +189,50 @@ void Simulation::wake(double h_front) {
   dormant_exit_ = dormant_exit_time();  // (later now: the lowest dormant grains have woken)
   ++wakes_;
   rebuild_list();
-  // What the wake releases: the woken grains' overlaps with particles that were awake (a
-  // contact force left out while they slept; see the top of this section).
+  // The crystal was moved rigidly, the awake grains below the cut a little slower (by up to
+  // wake_tol): the dormant crystal has run into them, and the grains woken now overlap those
+  // awake before. Released, the overlap would send a pulse of about overlap x sqrt(2 k_n / m)
+  // up the crystal (0.07 u0 for the 2e-3 d seen in the standard scene), which woke the next
+  // ~20 d at once and left the crystal far looser than computed (README, "Performance"). So
+  // the woken and the dormant grains move back along the jet, rigidly, by the least distance
+  // that brings every such overlap down to what the tolerance allows, wake_overlap(): released,
+  // that gives a pair a relative velocity of at most wake_tol |u0|. (The move stands for the
+  // compression the crystal ahead would have taken up.)
   const auto& L = s_.list;
   const Eigen::Index ng = s_.n_grains;
-  double overlap = 0;
+  const double reach = kDiameter - wake_overlap();  // |r + s u| = reach gives the shift s
+  double overlap = 0, shift = 0;
   for (std::size_t m = 0; m < s_.moving_grains; ++m) {
     const auto i = s_.moving[m];
     for (auto k = L.start[i]; k < L.start[i + 1]; ++k) {
       const auto j = L.partner[k];
-      if (woken[i] == (j < ng && woken[j])) continue;
-      const double r2 = (s_.x.col(i) - s_.x.col(j)).squaredNorm();
-      if (r2 < kDiameter * kDiameter) overlap = std::max(overlap, kDiameter - std::sqrt(r2));
+      const bool wi = woken[i], wj = j < ng && woken[j];
+      if (wi == wj) continue;
+      // r from the grain awake before to the woken one
+      const Eigen::Vector3d r = wi ? Eigen::Vector3d(s_.x.col(i) - s_.x.col(j)) : Eigen::Vector3d(s_.x.col(j) - s_.x.col(i));
+      const double r2 = r.squaredNorm();
+      if (r2 >= kDiameter * kDiameter) continue;
+      overlap = std::max(overlap, kDiameter - std::sqrt(r2));
+      if (r2 >= reach * reach) continue;
+      const double ru = r.dot(upstream_);
+      shift = std::max(shift, -ru + std::sqrt(ru * ru + reach * reach - r2));
     }
+  }
+  // (Bounded by a quarter of the skin, so that the pair list stays valid for a while: a larger
+  // overlap is no slow drift, and what is left of it is released as before.)
+  shift = std::min(shift, p_.skin / 4);
+  if (shift > 0) {
+    const Eigen::Vector3d back = shift * upstream_;
+    for (Eigen::Index i = 0; i < ng; ++i)
+      if (woken[i]) s_.x.col(i) += back;
+    for (const auto i : dormant_list_) s_.x.col(i) += back;
+    h_cut_ += shift;  // (the cut moves with the crystal)
+    dormant_exit_ = dormant_exit_time();
   }
   last_wake_overlap_ = overlap;
   max_wake_overlap_ = std::max(max_wake_overlap_, overlap);
+  last_wake_shift_ = shift;
+  wake_shift_ += shift;
 }
 
 Simulation::WakeState Simulation::wake_state() const { return {s_.dormant, h_cut_, t_cut_}; }

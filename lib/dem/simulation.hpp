@@ -100,9 +100,13 @@ class Simulation {
   [[nodiscard]] Eigen::Index dormant_count() const { return static_cast<Eigen::Index>(dormant_list_.size()); }
   [[nodiscard]] std::int64_t wakes() const { return wakes_; }
   // The largest overlap between a grain woken by the last wake (by any wake of this process)
-  // and a particle that was awake: the contact left out while it slept, released as it wakes.
+  // and a particle that was awake (the contact left out while it slept), and how far the last
+  // wake (all of them) moved the woken and dormant grains back along the jet to undo such
+  // overlaps (simulation.cpp, wake()).
   [[nodiscard]] double last_wake_overlap() const { return last_wake_overlap_; }
   [[nodiscard]] double max_wake_overlap() const { return max_wake_overlap_; }
+  [[nodiscard]] double last_wake_shift() const { return last_wake_shift_; }
+  [[nodiscard]] double wake_shift() const { return wake_shift_; }
   // The springs of the pairs in contact, for a checkpoint.
   void contact_history(std::vector<std::array<std::int32_t, 2>>& pairs, std::vector<double>& springs) const;
 
@@ -110,6 +114,9 @@ class Simulation {
   void rebuild_list();
   void compute_forces();
   void init_wake();
+  // The overlap a wake may leave between a woken grain and one awake before: released, it gives
+  // the pair a relative velocity of wake_tol |u0| (undamped, reduced mass m/2).
+  [[nodiscard]] double wake_overlap() const { return p_.wake_tol * speed_ / std::sqrt(2 * p_.kn / kMass); }
   void wake(double h_front);
   [[nodiscard]] double dormant_exit_time() const;
   // What the end of a step found: the grains leaving the zone (awake or dormant, in no particular
@@ -286,7 +293,7 @@ class Simulation {
   Eigen::Vector3d lazy_dx_ = Eigen::Vector3d::Zero();
   double dormant_exit_ = -std::numeric_limits<double>::infinity();  // see dormant_exit_time()
   std::int64_t wakes_ = 0;
-  double last_wake_overlap_ = 0, max_wake_overlap_ = 0;
+  double last_wake_overlap_ = 0, max_wake_overlap_ = 0, last_wake_shift_ = 0, wake_shift_ = 0;
 };
 
 }  // namespace gj::dem

@@ -174,18 +174,23 @@ TEST_CASE("grains that touch, feel gravity or move otherwise never sleep", "[phy
   }
 }
 
-TEST_CASE("a wake reports the overlap its woken grains had with the awake particles", "[physics][dormant]") {
+TEST_CASE("a wake undoes the overlap its woken grains had with the awake ones", "[physics][dormant]") {
   // The contact force between an awake grain and a dormant one is left out while the grain
-  // sleeps; the overlap built up by then is released as it wakes (Simulation::wake). Checked
-  // against every pair of a woken grain and a particle awake before the wake, by brute force.
+  // sleeps; the woken and the dormant grains then move back along the jet, rigidly, until no
+  // woken grain overlaps a particle awake before by more than wake_tol |u0| / sqrt(2 k_n / m)
+  // (released, the pair would part at wake_tol |u0|; Simulation::wake). Checked against every
+  // such pair, by brute force, before and after the move.
   const auto grains = jet(5, 30, 5);
   const auto wall = wall_input(target(11));
+  const Eigen::Vector3d upstream = -grains.velocity.col(0).normalized();
   for (const double tol : {1e-4, 1e-8}) {
     INFO("wake_tol " << tol);
-    Simulation sim(params(tol, true), grains, wall, Zone{10.5, -5});
+    const auto p = params(tol, true);
+    Simulation sim(p, grains, wall, Zone{10.5, -5});
+    const double allowed = tol * grains.velocity.col(0).norm() / std::sqrt(2 * p.kn);
     const auto ng = grains.size();
-    int checked = 0;
-    double largest = 0;
+    int checked = 0, moved = 0;
+    double largest = 0, shifts = 0;
     while (sim.system().time < 30) {
       const std::vector<char> dormant_before = sim.system().dormant;
       const std::vector<char> active_before = sim.system().active;
@@ -194,23 +199,36 @@ TEST_CASE("a wake reports the overlap its woken grains had with the awake partic
       if (sim.wakes() == wakes_before) continue;
       REQUIRE(sim.wakes() == wakes_before + 1);
       const auto& s = sim.system();
-      double overlap = 0;
+      const Eigen::Vector3d back = sim.last_wake_shift() * upstream;
+      double before = 0, after = 0;
       for (Eigen::Index i = 0; i < ng; ++i) {
         if (!(dormant_before[i] && !s.dormant[i] && s.active[i])) continue;  // woken now
         for (Eigen::Index j = 0; j < s.size(); ++j) {
           const bool was_awake = j >= ng || (!dormant_before[j] && active_before[j] && s.active[j]);
           if (!was_awake) continue;
-          const double r2 = (s.x.col(i) - s.x.col(j)).squaredNorm();
-          if (r2 < 1) overlap = std::max(overlap, 1 - std::sqrt(r2));
+          const double r_before = (s.x.col(i) - back - s.x.col(j)).norm(), r_after = (s.x.col(i) - s.x.col(j)).norm();
+          before = std::max(before, 1 - r_before);
+          after = std::max(after, 1 - r_after);
         }
       }
-      CHECK(sim.last_wake_overlap() == overlap);
-      largest = std::max(largest, overlap);
+      CHECK(sim.last_wake_overlap() == Approx(std::max(before, 0.0)).margin(1e-13));
+      CHECK(after < std::max(allowed, before) + 1e-13);
+      if (before > allowed) {
+        CHECK(after == Approx(allowed).margin(1e-13));  // the least move that does it
+        ++moved;
+      } else {
+        CHECK(sim.last_wake_shift() == 0);
+      }
+      CHECK(sim.last_wake_shift() <= 1.5 * std::max(before - allowed, 0.0) + 1e-13);  // (oblique contacts need more than the overlap)
+      largest = std::max(largest, sim.last_wake_overlap());
+      shifts += sim.last_wake_shift();
       ++checked;
     }
     CHECK(checked > 1);
+    if (tol == 1e-4) CHECK(moved > 0);
     CHECK(sim.max_wake_overlap() == largest);
-    INFO("largest overlap at a wake " << largest << " d over " << checked << " wakes");
+    CHECK(sim.wake_shift() == shifts);
+    INFO("largest overlap at a wake " << largest << " d over " << checked << " wakes, moved back " << shifts << " d");
     CHECK(largest < 0.2);  // (the run's overlap limit)
   }
 }
