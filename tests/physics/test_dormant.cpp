@@ -1,7 +1,8 @@
 // The dormant crystal (lib/dem/simulation.cpp): the undisturbed incoming jet is moved rigidly
 // instead of computed. These tests show what it changes: nothing where nothing disturbs the
 // crystal (bitwise), less than its tolerance allows right after an impact (at 1e-8), and no
-// observable beyond statistical error over a whole run (at the default tolerance); and that
+// observable beyond statistical error over a whole run (at the default tolerance); that a wake
+// leaves no woken grain overlapping an awake one by more than the tolerance allows; and that
 // grains that touch or feel a force never sleep.
 #include <catch2/catch.hpp>
 
