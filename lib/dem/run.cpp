@@ -562,7 +562,7 @@ void run_demrun(const RunOptions& opt, const io::Provenance& prov) {
     std::string how = fmt::format("{} pair-list builds", sim.list_builds());
     if (set.params.wake_tol > 0 && progress.grain_steps() > 0)
       how = fmt::format("dormant crystal (--wake-tol {:g}): {:.1f}% of the grain-steps in flight computed, {} wakes "
-                        "(largest overlap of a woken grain {:.2g} d, undone by moving the crystal back {:.2g} d in all); {}",
+                        "(largest overlap of a woken grain {:.2g} d; the crystal moved back {:.2g} d in all to undo such overlaps); {}",
                         set.params.wake_tol, 100 * awake_steps / progress.grain_steps(), sim.wakes(),
                         sim.max_wake_overlap(), sim.wake_shift(), how);
     std::fprintf(stderr, "%s: %s\n", prov.tool.c_str(), how.c_str());

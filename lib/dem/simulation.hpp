@@ -101,8 +101,9 @@ class Simulation {
   [[nodiscard]] std::int64_t wakes() const { return wakes_; }
   // The largest overlap between a grain woken by the last wake (by any wake of this process)
   // and a particle that was awake (the contact left out while it slept), and how far the last
-  // wake (all of them) moved the woken and dormant grains back along the jet to undo such
-  // overlaps (simulation.cpp, wake()).
+  // wake (all wakes of this process) moved the woken and dormant grains back along the jet to
+  // take such overlaps back to what the tolerance allows (simulation.cpp, wake()). Not kept in
+  // checkpoints: a resumed run counts its own wakes.
   [[nodiscard]] double last_wake_overlap() const { return last_wake_overlap_; }
   [[nodiscard]] double max_wake_overlap() const { return max_wake_overlap_; }
   [[nodiscard]] double last_wake_shift() const { return last_wake_shift_; }
