@@ -230,6 +230,6 @@ TEST_CASE("a wake undoes the overlap its woken grains had with the awake ones", 
     CHECK(sim.max_wake_overlap() == largest);
     CHECK(sim.wake_shift() == shifts);
     INFO("largest overlap at a wake " << largest << " d over " << checked << " wakes, moved back " << shifts << " d");
-    CHECK(largest < 0.2);  // (the run's overlap limit)
+    CHECK(largest < p.skin / 4);  // the move was never cut short by its bound (Simulation::wake)
   }
 }
