@@ -274,16 +274,41 @@ void Simulation::rebuild_list() {
   PairList next = build_cell_list(s_.x, s_.moving, s_.n_grains, kDiameter + p_.skin, std::move(s_.list.x_ref));
   // The whole contact state follows its pair into the new slots (springs, flags and the forces
   // of the last computation, which the virial of a frame reads), so a build at any moment leaves
-  // the system as it was.
-  const auto map = slot_map(s_.list, next);
-  s_.history = remap(map, s_.history, engine_->history_size());
-  s_.touching = remap(map, s_.touching, 1);
-  s_.pair_force = remap(map, s_.pair_force);
-  if (s_.has_spin) s_.pair_torque = remap(map, s_.pair_torque);
+  // the system as it was. Only the pairs in contact have any: a slot apart holds zeros (the
+  // force pass clears a pair's slot when it parts), so the others are left at zero.
+  carry_contacts(slot_map(s_.list, next));
   s_.list = std::move(next);
   ++s_.list_version;
   ++builds_;
   list_holds_ = false;
+}
+
+void Simulation::carry_contacts(const std::vector<std::int32_t>& map) {
+  const auto n = static_cast<std::int64_t>(map.size());
+  const int h = engine_->history_size();
+  const bool spin = s_.has_spin;
+  std::vector<char> touching(map.size(), 0);
+  std::vector<double> history(map.size() * static_cast<std::size_t>(h), 0.0);
+  Eigen::Matrix3Xd force(3, n), torque(3, spin ? n : 0);
+  const char* was = s_.touching.data();
+  const double* old_history = s_.history.data();
+#pragma omp parallel for schedule(static)
+  for (std::int64_t k = 0; k < n; ++k) {
+    const std::int32_t o = map[k];
+    if (o < 0 || !was[o]) {
+      force.col(k).setZero();
+      if (spin) torque.col(k).setZero();
+      continue;
+    }
+    touching[k] = 1;
+    std::copy_n(old_history + static_cast<std::int64_t>(o) * h, h, history.data() + k * h);
+    force.col(k) = s_.pair_force.col(o);
+    if (spin) torque.col(k) = s_.pair_torque.col(o);
+  }
+  s_.touching = std::move(touching);
+  s_.history = std::move(history);
+  s_.pair_force = std::move(force);
+  if (spin) s_.pair_torque = std::move(torque);
 }
 
 void Simulation::compute_forces() { engine_->compute(s_, p_.dt); }

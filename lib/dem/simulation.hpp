@@ -49,6 +49,7 @@ struct GuardError : std::runtime_error {
 
 class Simulation {
  public:
+
   Simulation(const DemParams::Resolved& params, const ParticleSet& grains,
              const std::optional<WallInput>& wall, Zone zone, double overlap_limit = 0.2);
 
@@ -112,6 +113,9 @@ class Simulation {
   void contact_history(std::vector<std::array<std::int32_t, 2>>& pairs, std::vector<double>& springs) const;
 
  private:
+  // At a build: the contact state of the last list's pairs into the slots of the new one
+  // (map: slot_map from the last list to the new one).
+  void carry_contacts(const std::vector<std::int32_t>& map);
   void rebuild_list();
   void compute_forces();
   void init_wake();
