@@ -15,6 +15,23 @@ inline int max_threads() {
 #endif
 }
 
+// Within a scope, parallel regions get `n` threads; the setting before is restored at its end.
+class ThreadLimit {
+ public:
+  explicit ThreadLimit(int n) : before_(max_threads()) { set(n); }
+  ~ThreadLimit() { set(before_); }
+  ThreadLimit(const ThreadLimit&) = delete;
+  ThreadLimit& operator=(const ThreadLimit&) = delete;
+
+ private:
+  static void set([[maybe_unused]] int n) {
+#ifdef _OPENMP
+    omp_set_num_threads(n);
+#endif
+  }
+  int before_;
+};
+
 // Inside a parallel region: its size and this thread's number.
 struct Team {
   int size = 1, me = 0;

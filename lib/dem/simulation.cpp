@@ -421,6 +421,10 @@ void Simulation::step() {
   const double dt = p_.dt;
   const auto ng = static_cast<std::int64_t>(s_.n_grains);
   const bool euler = !s_.has_history, ab2 = p_.integrator == Integrator::ab2, spin = s_.has_spin;
+  // A short pair list is not worth sharing: the step then runs on one thread (bitwise the same
+  // results; the several-thread path's fixed costs per step would exceed its gain).
+  const bool share = s_.list.size() >= min_pairs_per_thread_ * static_cast<std::size_t>(max_threads());
+  const ThreadLimit team(share ? max_threads() : 1);
   const int threads = max_threads();
   // AB2 and Euler write the new velocity over v(t - dt) and the next acceleration over a(t - dt):
   // the buffers are swapped first, so that s_.v, s_.a, s_.alpha are where the step's results go.

@@ -49,11 +49,15 @@ struct GuardError : std::runtime_error {
 
 class Simulation {
  public:
-
   Simulation(const DemParams::Resolved& params, const ParticleSet& grains,
              const std::optional<WallInput>& wall, Zone zone, double overlap_limit = 0.2);
 
   void step();
+  // A step shares its work among the threads only when each gets at least this many listed pairs;
+  // below, one thread is faster (the standard scene's tail, README "Performance"). Either way the
+  // results are bitwise the same; tests set 0 to take the several-thread path at any size.
+  static constexpr std::size_t kMinPairsPerThread = 5000;
+  void set_min_pairs_per_thread(std::size_t pairs) { min_pairs_per_thread_ = pairs; }
   void run_until(double t_end);  // steps while time < t_end - dt/2 and grains are in flight
 
   // The state. The dormant grains' positions are brought up to date first (they move only when
@@ -265,6 +269,7 @@ class Simulation {
       if (front && height(i) > h_wake && disturbed(m, i)) wake = true;
     }
   };
+  std::size_t min_pairs_per_thread_ = kMinPairsPerThread;
   class Work;  // one step's integration for the force engine (simulation.cpp)
   void post_step(Scan& scan);
   // Moves the dormant grains by the lazy_steps_ rigid steps of lazy_dx_ owed to them, bitwise as

@@ -152,6 +152,7 @@ TEST_CASE("the same run gives bitwise the same state on 1 and 2 threads", "[phys
       auto run = [&](int threads) {
         omp_set_num_threads(threads);
         Simulation sim(resolved, scene.grains, scene.wall, Zone{9.5, -5});
+        sim.set_min_pairs_per_thread(0);  // (the scene is small: share its steps all the same)
         for (int k = 0; k < 4000; ++k) sim.step();
         omp_set_num_threads(1);
         return std::make_pair(sim.system(), sim.fused_steps());
@@ -179,6 +180,52 @@ TEST_CASE("the same run gives bitwise the same state on 1 and 2 threads", "[phys
         CHECK(a.pair_force == b.pair_force);
       }
     }
+#else
+  SUCCEED("built without OpenMP: one thread only");
+#endif
+}
+
+TEST_CASE("steps with a short pair list run on one thread and the rest on all: bitwise the same", "[physics][determinism]") {
+#ifdef _OPENMP
+  // Below min_pairs_per_thread pairs per thread a step takes the one-thread path (never fused);
+  // a run that crosses the bound switches between the paths and still gives the one-thread
+  // run's state bit for bit.
+  const auto scene = small_scene(2);
+  DemParams p;
+  p.mu = 0.3;
+  const auto resolved = p.resolve(true);
+  auto run = [&](int threads, std::size_t min_pairs) {
+    omp_set_num_threads(threads);
+    Simulation sim(resolved, scene.grains, scene.wall, Zone{9.5, -5});
+    sim.set_min_pairs_per_thread(min_pairs);
+    std::size_t fewest = SIZE_MAX, most = 0;
+    for (int k = 0; k < 4000; ++k) {
+      sim.step();
+      fewest = std::min(fewest, sim.system().list.size());
+      most = std::max(most, sim.system().list.size());
+    }
+    omp_set_num_threads(1);
+    return std::make_tuple(sim.system(), sim.fused_steps(), fewest, most);
+  };
+  const auto [a, fused_a, fewest, most] = run(1, Simulation::kMinPairsPerThread);
+  REQUIRE(most > fewest + 10);
+  // never shared: the default bound is far above this scene's list
+  REQUIRE(most < 2 * Simulation::kMinPairsPerThread);
+  const auto [b, fused_b, fewest_b, most_b] = run(2, Simulation::kMinPairsPerThread);
+  CHECK(fused_b == 0);
+  // shared only while the list is long: a bound between its shortest and longest
+  const std::size_t bound = (fewest + most) / 4;  // per thread, two threads
+  const auto [c, fused_c, fewest_c, most_c] = run(2, bound);
+  INFO("pairs " << fewest << " ... " << most << ", shared from " << 2 * bound << ", fused steps " << fused_c);
+  CHECK(fused_c > 0);
+  CHECK(fused_c < 3990);
+  for (const auto* s : {&b, &c}) {
+    CHECK(a.x == s->x);
+    CHECK(a.v == s->v);
+    CHECK(a.w == s->w);
+    CHECK(a.history == s->history);
+    CHECK(a.pair_force == s->pair_force);
+  }
 #else
   SUCCEED("built without OpenMP: one thread only");
 #endif
