@@ -560,6 +560,9 @@ void run_demrun(const RunOptions& opt, const io::Provenance& prov) {
   progress.finish(s.step, s.time, sim.in_flight(), finished ? "done" : "stopped");
   if (pmode != Progress::Mode::none) {
     std::string how = fmt::format("{} pair-list builds", sim.list_builds());
+    if (sim.unshared_steps() > 0)
+      how += fmt::format("; {} of the steps on one thread (under {} listed pairs per thread)", sim.unshared_steps(),
+                         Simulation::kMinPairsPerThread);
     if (set.params.wake_tol > 0 && progress.grain_steps() > 0)
       how = fmt::format("dormant crystal (--wake-tol {:g}): {:.1f}% of the grain-steps in flight computed, {} wakes "
                         "(largest overlap of a woken grain {:.2g} d; the crystal moved back {:.2g} d in all to undo such overlaps); {}",

@@ -424,6 +424,7 @@ void Simulation::step() {
   // A short pair list is not worth sharing: the step then runs on one thread (bitwise the same
   // results; the several-thread path's fixed costs per step would exceed its gain).
   const bool share = s_.list.size() >= min_pairs_per_thread_ * static_cast<std::size_t>(max_threads());
+  if (!share && max_threads() > 1) ++unshared_steps_;
   const ThreadLimit team(share ? max_threads() : 1);
   const int threads = max_threads();
   // AB2 and Euler write the new velocity over v(t - dt) and the next acceleration over a(t - dt):

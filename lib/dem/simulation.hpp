@@ -86,6 +86,8 @@ class Simulation {
   [[nodiscard]] std::int64_t list_builds() const { return builds_; }
   // Steps whose integration ran inside the force pass (several threads, AB2: step()).
   [[nodiscard]] std::int64_t fused_steps() const { return fused_steps_; }
+  // Steps that ran on one thread of several because their pair list was short (step()).
+  [[nodiscard]] std::int64_t unshared_steps() const { return unshared_steps_; }
 
   // After a resume: rebuilds the pair list from the restored state and puts back the springs of
   // the pairs in contact (the accelerations are restored by the caller, not recomputed). The
@@ -291,6 +293,7 @@ class Simulation {
   // it): that step may integrate inside the force pass (step()).
   bool list_holds_ = false;
   std::int64_t fused_steps_ = 0;
+  std::int64_t unshared_steps_ = 0;
   // The dormant crystal.
   bool wake_on_ = false;
   Eigen::Vector3d u_rigid_ = Eigen::Vector3d::Zero();   // the crystal's velocity
