@@ -51,22 +51,4 @@ std::vector<std::int32_t> members_of(const std::vector<char>& flags);
 // For each pair slot of `to`, the slot of the same pair in `from`, or -1 for a new pair.
 std::vector<std::int32_t> slot_map(const PairList& from, const PairList& to);
 
-// Carries per-pair values (`width` per pair, flat) over a slot map; new pairs get `fresh`.
-template <typename T>
-std::vector<T> remap(const std::vector<std::int32_t>& map, const std::vector<T>& values, int width, T fresh = T{}) {
-  const std::size_t w = width;
-  std::vector<T> out(map.size() * w, fresh);
-  for (std::size_t k = 0; k < map.size(); ++k)
-    if (map[k] >= 0) std::copy_n(values.begin() + map[k] * w, w, out.begin() + k * w);
-  return out;
-}
-
-// The same for a 3 x pairs matrix (forces, torques); new pairs get zeros.
-inline Eigen::Matrix3Xd remap(const std::vector<std::int32_t>& map, const Eigen::Matrix3Xd& values) {
-  Eigen::Matrix3Xd out = Eigen::Matrix3Xd::Zero(3, static_cast<Eigen::Index>(map.size()));
-  for (std::size_t k = 0; k < map.size(); ++k)
-    if (map[k] >= 0) out.col(static_cast<Eigen::Index>(k)) = values.col(map[k]);
-  return out;
-}
-
 }  // namespace gj::dem

@@ -271,7 +271,6 @@ class Simulation {
       if (front && height(i) > h_wake && disturbed(m, i)) wake = true;
     }
   };
-  std::size_t min_pairs_per_thread_ = kMinPairsPerThread;
   class Work;  // one step's integration for the force engine (simulation.cpp)
   void post_step(Scan& scan);
   // Moves the dormant grains by the lazy_steps_ rigid steps of lazy_dx_ owed to them, bitwise as
@@ -293,7 +292,8 @@ class Simulation {
   // it): that step may integrate inside the force pass (step()).
   bool list_holds_ = false;
   std::int64_t fused_steps_ = 0;
-  std::int64_t unshared_steps_ = 0;
+  std::size_t min_pairs_per_thread_ = kMinPairsPerThread;
+  std::int64_t unshared_steps_ = 0;  // steps on one thread of several (min_pairs_per_thread_)
   // The dormant crystal.
   bool wake_on_ = false;
   Eigen::Vector3d u_rigid_ = Eigen::Vector3d::Zero();   // the crystal's velocity

@@ -205,20 +205,24 @@ TEST_CASE("steps with a short pair list run on one thread and the rest on all: b
       most = std::max(most, sim.system().list.size());
     }
     omp_set_num_threads(1);
-    return std::make_tuple(sim.system(), sim.fused_steps(), fewest, most);
+    return std::make_tuple(sim.system(), sim.fused_steps(), sim.unshared_steps(), fewest, most);
   };
-  const auto [a, fused_a, fewest, most] = run(1, Simulation::kMinPairsPerThread);
+  const auto [a, fused_a, unshared_a, fewest, most] = run(1, Simulation::kMinPairsPerThread);
+  CHECK(unshared_a == 0);  // (one thread: nothing to share)
   REQUIRE(most > fewest + 10);
   // never shared: the default bound is far above this scene's list
   REQUIRE(most < 2 * Simulation::kMinPairsPerThread);
-  const auto [b, fused_b, fewest_b, most_b] = run(2, Simulation::kMinPairsPerThread);
+  const auto [b, fused_b, unshared_b, fewest_b, most_b] = run(2, Simulation::kMinPairsPerThread);
+  CHECK(unshared_b == 4000);
   CHECK(fused_b == 0);
   // shared only while the list is long: a bound between its shortest and longest
   const std::size_t bound = (fewest + most) / 4;  // per thread, two threads
-  const auto [c, fused_c, fewest_c, most_c] = run(2, bound);
-  INFO("pairs " << fewest << " ... " << most << ", shared from " << 2 * bound << ", fused steps " << fused_c);
+  const auto [c, fused_c, unshared_c, fewest_c, most_c] = run(2, bound);
+  INFO("pairs " << fewest << " ... " << most << ", shared from " << 2 * bound << ", fused steps " << fused_c
+                << ", unshared " << unshared_c);
+  CHECK(unshared_c > 0);
+  CHECK(unshared_c < 4000);
   CHECK(fused_c > 0);
-  CHECK(fused_c < 3990);
   for (const auto* s : {&b, &c}) {
     CHECK(a.x == s->x);
     CHECK(a.v == s->v);
