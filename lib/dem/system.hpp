@@ -40,7 +40,7 @@ struct System {
   WallTopology wall;
 
   PairList list;
-  std::vector<double> history;        // history_size doubles per pair (the tangential springs)
+  std::vector<double> history;        // history_size doubles per pair (the tangential springs; zero when apart)
   Eigen::Matrix3Xd pair_force;        // force on i of each listed pair (zero when apart)
   Eigen::Matrix3Xd pair_torque;       // torque on i (= on j) of each pair (has_spin only)
   std::vector<char> touching;         // per pair slot: in contact at the last force computation

@@ -221,6 +221,7 @@ TEST_CASE("a wake undoes the overlap its woken grains had with the awake ones", 
         CHECK(sim.last_wake_shift() == 0);
       }
       CHECK(sim.last_wake_shift() <= 1.5 * std::max(before - allowed, 0.0) + 1e-13);  // (oblique contacts need more than the overlap)
+      CHECK(sim.last_wake_shift() < p.skin / 4);  // the move was never cut short by its bound (Simulation::wake)
       largest = std::max(largest, sim.last_wake_overlap());
       shifts += sim.last_wake_shift();
       ++checked;
@@ -230,6 +231,6 @@ TEST_CASE("a wake undoes the overlap its woken grains had with the awake ones", 
     CHECK(sim.max_wake_overlap() == largest);
     CHECK(sim.wake_shift() == shifts);
     INFO("largest overlap at a wake " << largest << " d over " << checked << " wakes, moved back " << shifts << " d");
-    CHECK(largest < p.skin / 4);  // the move was never cut short by its bound (Simulation::wake)
+    CHECK(largest < p.skin / 4);  // (the overlaps stay far below the skin; the shift's own bound is checked per wake)
   }
 }
