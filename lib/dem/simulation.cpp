@@ -317,9 +317,10 @@ void Simulation::compute_forces() { engine_->compute(s_, p_.dt); }
 // its parallel region, or from integrate()). Each thread keeps its own findings; merged after.
 class Simulation::Work final : public StepWork {
  public:
-  Work(const Integrate& in, const FrontScan& scan, int mode, bool predict, const std::int32_t* dormant,
-       std::int64_t n_dormant, const Eigen::Vector3d& dx_dormant, bool check_dormant, int threads)
-      : in_(in), scan_(scan), mode_(mode), predict_(predict), dormant_(dormant), n_dormant_(n_dormant),
+  Work(const Integrate& in, const FrontScan& scan, int mode, bool predict, const std::vector<Run>& runs,
+       const std::int32_t* dormant, std::int64_t n_dormant, const Eigen::Vector3d& dx_dormant, bool check_dormant,
+       int threads)
+      : in_(in), scan_(scan), mode_(mode), predict_(predict), runs_(runs), dormant_(dormant), n_dormant_(n_dormant),
         dx_dormant_(dx_dormant), check_dormant_(check_dormant), per_(static_cast<std::size_t>(threads)) {}
 
   void integrate(std::int64_t m0, std::int64_t m1, int thread) override {
@@ -377,26 +378,19 @@ class Simulation::Work final : public StepWork {
     bool moved = t.moved, wake = t.wake;
     Integrate::Ahead ahead = t.ahead;
     if constexpr (Mode == 0) {
-      // Runs of consecutive active particles (most of the awake grains), stepped over their
-      // contiguous storage at once; the inactive ones are skipped, as update() does.
-      const std::int32_t* moving = in.moving;
-      const char* active = in.active;
-      const Eigen::Index ng = in.n_grains;
-      std::int64_t m = m0;
-      while (m < m1) {
-        const std::int64_t i = moving[m];
-        if (!active[i]) {
-          ++m;
-          continue;
-        }
-        std::int64_t len = 1;
-        while (m + len < m1 && moving[m + len] == i + len && active[i + len] && (i + len < ng) == (i < ng)) ++len;
+      // The runs of consecutive active particles (Simulation::runs_) that meet [m0, m1), each
+      // stepped over its contiguous storage at once; the inactive ones are in no run, skipped as
+      // update() skips them.
+      const Run* r = std::upper_bound(runs_.data(), runs_.data() + runs_.size(), m0,
+                                      [](std::int64_t m, const Run& run) { return m < run.m + run.len; });
+      for (const Run* const end = runs_.data() + runs_.size(); r != end && r->m < m1; ++r) {
+        const std::int64_t from = std::max(r->m, m0), len = std::min(r->m + r->len, m1) - from;
+        const std::int64_t m = from, i = r->i + (from - r->m);
         in.ab2_run<Predict>(i, len, ahead);
         for (std::int64_t k = 0; k < len; ++k) {
           in.check<Predict>(i + k, moved, ahead);
           scan(m + k, i + k, t.leaving, wake);
         }
-        m += len;
       }
     } else {
       for (std::int64_t m = m0; m < m1; ++m)
@@ -410,6 +404,7 @@ class Simulation::Work final : public StepWork {
   const FrontScan scan_;
   const int mode_;
   const bool predict_;
+  const std::vector<Run>& runs_;
   const std::int32_t* dormant_;
   const std::int64_t n_dormant_;
   const Eigen::Vector3d dx_dormant_;
@@ -465,7 +460,8 @@ void Simulation::step() {
   // when the last step showed that no particle will have moved beyond half the skin.
   const bool predict = ab2 && threads > 1;
   const bool fused = predict && !euler && list_holds_;
-  Work work(in, scan_of, ab2 ? (euler ? 1 : 0) : 2, predict, dormant_list_.data(),
+  if (ab2 && !euler) update_runs();
+  Work work(in, scan_of, ab2 ? (euler ? 1 : 0) : 2, predict, runs_, dormant_list_.data(),
             lazy ? 0 : static_cast<std::int64_t>(dormant_list_.size()), dx_dormant, check_dormant, threads);
   const auto builds_before = builds_;
   ++s_.step;
@@ -544,7 +540,27 @@ void Simulation::post_step(Scan& scan) {
   if (scan.wake && wake_on_ && !dormant_list_.empty()) wake(h_front);
 }
 
+void Simulation::update_runs() {
+  if (runs_version_ == s_.list_version && runs_scatters_ == scatters_) return;
+  runs_version_ = s_.list_version;
+  runs_scatters_ = scatters_;
+  runs_.clear();
+  const auto n = static_cast<std::int64_t>(s_.moving.size()), ng = static_cast<std::int64_t>(s_.n_grains);
+  for (std::int64_t m = 0; m < n;) {
+    const std::int64_t i = s_.moving[m];
+    if (!s_.active[i]) {
+      ++m;
+      continue;
+    }
+    std::int64_t len = 1;
+    while (m + len < n && s_.moving[m + len] == i + len && s_.active[i + len] && (i + len < ng) == (i < ng)) ++len;
+    runs_.push_back({m, static_cast<std::int32_t>(i), static_cast<std::int32_t>(len)});
+    m += len;
+  }
+}
+
 void Simulation::scatter(std::vector<std::int32_t>& leaving) {
+  if (!leaving.empty()) ++scatters_;
   std::sort(leaving.begin(), leaving.end());  // records in order of grain index
   bool from_dormant = false;
   for (const auto i : leaving) {

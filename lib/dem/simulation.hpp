@@ -272,6 +272,15 @@ class Simulation {
     }
   };
   class Work;  // one step's integration for the force engine (simulation.cpp)
+  // A run of consecutive entries m .. m + len - 1 of System::moving that hold the consecutive
+  // particles i .. i + len - 1, all active and all grains or all wall particles: AB2 steps them
+  // over their contiguous storage at once (Integrate::ab2_run).
+  struct Run {
+    std::int64_t m;
+    std::int32_t i, len;
+  };
+  // runs_ for the current list and active flags (remade after a build or a scattering).
+  void update_runs();
   void post_step(Scan& scan);
   // Moves the dormant grains by the lazy_steps_ rigid steps of lazy_dx_ owed to them, bitwise as
   // that many steps would (gj::repeat_add), and clears the debt.
@@ -286,6 +295,9 @@ class Simulation {
   System s_;
   std::unique_ptr<ForceEngine> engine_;
   std::vector<ScatterRecord> scattered_;
+  std::int64_t scatters_ = 0;  // calls of scatter() that deactivated grains
+  std::vector<Run> runs_;
+  std::int64_t runs_version_ = -1, runs_scatters_ = -1;  // what runs_ was made for
   Eigen::Index in_flight_ = 0;
   std::int64_t builds_ = 0;
   // The current list will still hold after the next step's integration (the last step predicted
