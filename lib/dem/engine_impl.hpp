@@ -126,29 +126,27 @@ class Engine final : public ForceEngine {
   static Eigen::Map<Vec3> col(double* p, Eigen::Index i) { return Eigen::Map<Vec3>(p + 3 * i); }
 
   // The contact between awake grain i and its listed partner j in slot k: false when apart (a
-  // pair that was touching is then cleared once; the others cost no write). Otherwise stores
-  // the pair's force (and torque) in its slot and returns them in c.
+  // pair that was touching then has its flag cleared; its other slot state is left as it is, no
+  // longer meaningful, System). Otherwise stores the pair's force (and torque) and spring in its
+  // slot and returns them in c; a pair that was apart starts from a zero spring.
   [[gnu::always_inline]] bool contact(const View& s, Eigen::Index i, bool ai, const Vec3& x_i, std::int32_t k,
                                       std::int32_t j, double dt, ContactForce& c) const {
     constexpr int H = Law::history_size;
     const Vec3 r_ij = x_i - col(s.x, j);
     const double r2 = r_ij.squaredNorm();
     if (r2 >= kTouch2 || r2 == 0.0 || !ai || !s.active[j]) {
-      if (s.touching[k]) {
-        s.touching[k] = 0;
-        col(s.pair_force, k).setZero();
-        if constexpr (Law::needs_spin) col(s.pair_torque, k).setZero();
-        if constexpr (H > 0) std::fill_n(s.history + static_cast<std::size_t>(k) * H, H, 0.0);
-      }
+      if (s.touching[k]) s.touching[k] = 0;
       return false;
     }
+    const bool was_touching = s.touching[k];
     s.touching[k] = 1;
     const Vec3 v_ij = col(s.v, i) - col(s.v, j);
     Vec3 w_sum = Vec3::Zero();
     if constexpr (Law::needs_spin) w_sum = col(s.w, i) + (j < s.n_grains ? Vec3(col(s.w, j)) : Vec3::Zero());
     Vec3 spv = Vec3::Zero();
     double* spring = H ? s.history + static_cast<std::size_t>(k) * H : nullptr;
-    if constexpr (H > 0) spv = Eigen::Map<Vec3>(spring);
+    if constexpr (H > 0)
+      if (was_touching) spv = Eigen::Map<Vec3>(spring);
     c = law_(r_ij, r2, v_ij, w_sum, &spv, dt);
     if constexpr (H > 0) Eigen::Map<Vec3>{spring} = spv;
     col(s.pair_force, k) = c.force;
@@ -414,8 +412,8 @@ class Engine final : public ForceEngine {
       for (std::int64_t k = 0; k < n_links; ++k) link_force(sys, k);
       if (work) work->dormant(me, team);
 #pragma omp barrier
-      // Every slot holds its force now. Slots apart hold zeros: summing them costs less than a
-      // branch would.
+      // Every touching slot holds its force now (the others hold nothing meaningful: skipped,
+      // which is bitwise the same as adding the zeros they stand for).
       for (int ch = me; ch < chunks; ch += team) {
         const auto t0 = Clock::now();
         for (const Eigen::Index p : gathered[ch]) {
@@ -423,6 +421,7 @@ class Engine final : public ForceEngine {
           Vec3 f = Vec3::Zero(), t = Vec3::Zero();
           for (auto m = s.rstart[p]; m < s.rstart[p + 1]; ++m) {
             const auto k = s.rslot[m];
+            if (!s.touching[k]) continue;
             f -= col(s.pair_force, k);
             if constexpr (Law::needs_spin) t += col(s.pair_torque, k);
           }

@@ -274,8 +274,8 @@ void Simulation::rebuild_list() {
   PairList next = build_cell_list(s_.x, s_.moving, s_.n_grains, kDiameter + p_.skin, std::move(s_.list.x_ref));
   // The whole contact state follows its pair into the new slots (springs, flags and the forces
   // of the last computation, which the virial of a frame reads), so a build at any moment leaves
-  // the system as it was. Only the pairs in contact have any: a slot apart holds zeros (the
-  // force pass clears a pair's slot when it parts), so the others are left at zero.
+  // the system as it was. Only the pairs in contact have any (System): the other slots get a
+  // cleared flag and nothing else.
   carry_contacts(slot_map(s_.list, next));
   s_.list = std::move(next);
   ++s_.list_version;
@@ -288,18 +288,14 @@ void Simulation::carry_contacts(const std::vector<std::int32_t>& map) {
   const int h = engine_->history_size();
   const bool spin = s_.has_spin;
   std::vector<char> touching(map.size(), 0);
-  std::vector<double> history(map.size() * static_cast<std::size_t>(h), 0.0);
+  decltype(s_.history) history(map.size() * static_cast<std::size_t>(h));  // (not written: System)
   Eigen::Matrix3Xd force(3, n), torque(3, spin ? n : 0);
   const char* was = s_.touching.data();
   const double* old_history = s_.history.data();
 #pragma omp parallel for schedule(static)
   for (std::int64_t k = 0; k < n; ++k) {
     const std::int32_t o = map[k];
-    if (o < 0 || !was[o]) {
-      force.col(k).setZero();
-      if (spin) torque.col(k).setZero();
-      continue;
-    }
+    if (o < 0 || !was[o]) continue;
     touching[k] = 1;
     std::copy_n(old_history + static_cast<std::int64_t>(o) * h, h, history.data() + k * h);
     force.col(k) = s_.pair_force.col(o);
@@ -654,6 +650,7 @@ void Simulation::contact_history(std::vector<std::array<std::int32_t, 2>>& pairs
   const auto& L = s_.list;
   for (Eigen::Index i = 0; i < s_.n_grains; ++i)
     for (auto k = L.start[i]; k < L.start[i + 1]; ++k) {
+      if (!s_.touching[k]) continue;  // (no spring: System)
       const double* sp = h ? &s_.history[static_cast<std::size_t>(k) * h] : nullptr;
       bool nonzero = false;
       for (int c = 0; c < h; ++c) nonzero |= sp[c] != 0;

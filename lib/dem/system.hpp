@@ -7,6 +7,7 @@
 
 #include <Eigen/Core>
 
+#include "core/uninit.hpp"
 #include "dem/neighbor.hpp"
 
 namespace gj::dem {
@@ -40,8 +41,12 @@ struct System {
   WallTopology wall;
 
   PairList list;
-  std::vector<double> history;        // history_size doubles per pair (the tangential springs; zero when apart)
-  Eigen::Matrix3Xd pair_force;        // force on i of each listed pair (zero when apart)
+  // The contact state of each pair slot. history, pair_force and pair_torque hold values only in
+  // the slots whose touching flag is set; the others are left unwritten (a list build would
+  // otherwise write zeros over the ~90 % of its slots that are apart, a step over each pair that
+  // parts) and must not be read.
+  std::vector<double, UninitAllocator<double>> history;  // history_size doubles per pair (the tangential springs)
+  Eigen::Matrix3Xd pair_force;        // force on i of each listed pair
   Eigen::Matrix3Xd pair_torque;       // torque on i (= on j) of each pair (has_spin only)
   std::vector<char> touching;         // per pair slot: in contact at the last force computation
   std::int64_t list_version = 0;      // changes whenever `list` (hence `moving`) is replaced

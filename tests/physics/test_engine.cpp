@@ -19,6 +19,21 @@ using namespace gj::dem;
 using Eigen::Vector3d;
 
 namespace {
+// Two systems' contact state is the same: the same slots touch, and those slots hold the same
+// springs, forces and torques (the others hold nothing meaningful, System).
+bool same_contact_state(const System& a, const System& b) {
+  if (a.touching != b.touching || a.history.size() != b.history.size()) return false;
+  const std::size_t h = a.history.size() / std::max<std::size_t>(a.touching.size(), 1);
+  for (std::size_t k = 0; k < a.touching.size(); ++k) {
+    if (!a.touching[k]) continue;
+    const auto c = static_cast<Eigen::Index>(k);
+    if (a.pair_force.col(c) != b.pair_force.col(c)) return false;
+    if (a.has_spin && a.pair_torque.col(c) != b.pair_torque.col(c)) return false;
+    for (std::size_t m = 0; m < h; ++m)
+      if (a.history[k * h + m] != b.history[k * h + m]) return false;
+  }
+  return true;
+}
 constexpr double kPi = 3.14159265358979323846;
 
 WallInput wall_input(const gj::scene::Wall& w) {
@@ -176,8 +191,7 @@ TEST_CASE("the same run gives bitwise the same state on 1 and 2 threads", "[phys
         CHECK(a.v == b.v);
         CHECK(a.a == b.a);
         CHECK(a.w == b.w);
-        CHECK(a.history == b.history);
-        CHECK(a.pair_force == b.pair_force);
+        CHECK(same_contact_state(a, b));
       }
     }
 #else
@@ -227,8 +241,7 @@ TEST_CASE("steps with a short pair list run on one thread and the rest on all: b
     CHECK(a.x == s->x);
     CHECK(a.v == s->v);
     CHECK(a.w == s->w);
-    CHECK(a.history == s->history);
-    CHECK(a.pair_force == s->pair_force);
+    CHECK(same_contact_state(a, *s));
   }
 #else
   SUCCEED("built without OpenMP: one thread only");
