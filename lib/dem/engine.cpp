@@ -26,7 +26,7 @@ Eigen::Matrix<double, 9, Eigen::Dynamic> grain_virial(const System& s) {
   };
 #pragma omp parallel for schedule(static)
   for (Eigen::Index p = 0; p < ng; ++p) {
-    // Only pairs in contact carry a force (the others hold zeros): skip them.
+    // Only pairs in contact carry a force (the others' slots hold nothing meaningful: System).
     for (auto k = L.start[p]; k < L.start[p + 1]; ++k)
       if (s.touching[k]) w.col(p) += half(k, p, L.partner[k]);
     for (auto m = L.rstart[p]; m < L.rstart[p + 1]; ++m) {
