@@ -25,9 +25,9 @@ add_compile_options(-Wall -Wextra -Wpedantic -Wshadow)
 # -mavx: the same IEEE operations as SSE2, in three-operand VEX encoding (fewer register copies:
 # the force pass and the integration take ~0.92x the time here, README "Performance"); no FMA,
 # so results are bitwise those of the plain x86-64 build. Only where the build machine runs AVX
-# (the binaries then need it). -ffp-contract=off keeps -march=native's FMA from contracting a*b+c.
+# (the binaries then need it); -ffp-contract=off says so, should a later flag bring FMA in.
 if(GRANJET_NATIVE)
-  add_compile_options(-march=native -ffp-contract=off)
+  add_compile_options(-march=native)
 elseif(GRANJET_AVX AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
   try_run(GRANJET_AVX_RUNS GRANJET_AVX_COMPILES ${CMAKE_BINARY_DIR}/avx-check
           ${CMAKE_SOURCE_DIR}/cmake/avx_check.cpp COMPILE_DEFINITIONS -mavx)

@@ -19,7 +19,7 @@ struct UninitAllocator : std::allocator<T> {
   };
   UninitAllocator() = default;
   template <class U>
-  explicit UninitAllocator(const UninitAllocator<U>&) noexcept {}
+  UninitAllocator(const UninitAllocator<U>&) noexcept {}  // NOLINT: converting, as allocators are
   template <class U>
   void construct(U* p) noexcept {
     ::new (static_cast<void*>(p)) U;  // default-initialisation: no value written

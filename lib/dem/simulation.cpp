@@ -537,9 +537,9 @@ void Simulation::post_step(Scan& scan) {
 }
 
 void Simulation::update_runs() {
-  if (runs_version_ == s_.list_version && runs_scatters_ == scatters_) return;
+  if (runs_version_ == s_.list_version && runs_active_changes_ == active_changes_) return;
   runs_version_ = s_.list_version;
-  runs_scatters_ = scatters_;
+  runs_active_changes_ = active_changes_;
   runs_.clear();
   const auto n = static_cast<std::int64_t>(s_.moving.size()), ng = static_cast<std::int64_t>(s_.n_grains);
   for (std::int64_t m = 0; m < n;) {
@@ -556,7 +556,7 @@ void Simulation::update_runs() {
 }
 
 void Simulation::scatter(std::vector<std::int32_t>& leaving) {
-  if (!leaving.empty()) ++scatters_;
+  if (!leaving.empty()) ++active_changes_;
   std::sort(leaving.begin(), leaving.end());  // records in order of grain index
   bool from_dormant = false;
   for (const auto i : leaving) {

@@ -69,6 +69,7 @@ class Simulation {
   }
   [[nodiscard]] System& system() {
     sync_dormant();
+    ++active_changes_;  // (the caller may change the active flags: runs_ is remade)
     return s_;
   }
   [[nodiscard]] std::int64_t steps() const { return s_.step; }
@@ -279,7 +280,7 @@ class Simulation {
     std::int64_t m;
     std::int32_t i, len;
   };
-  // runs_ for the current list and active flags (remade after a build or a scattering).
+  // runs_ for the current list and active flags (remade after a build or a change of the flags).
   void update_runs();
   void post_step(Scan& scan);
   // Moves the dormant grains by the lazy_steps_ rigid steps of lazy_dx_ owed to them, bitwise as
@@ -295,9 +296,10 @@ class Simulation {
   System s_;
   std::unique_ptr<ForceEngine> engine_;
   std::vector<ScatterRecord> scattered_;
-  std::int64_t scatters_ = 0;  // calls of scatter() that deactivated grains
+  // Times the active flags may have changed (a scattering, or a caller given the system to write).
+  std::int64_t active_changes_ = 0;
   std::vector<Run> runs_;
-  std::int64_t runs_version_ = -1, runs_scatters_ = -1;  // what runs_ was made for
+  std::int64_t runs_version_ = -1, runs_active_changes_ = -1;  // what runs_ was made for
   Eigen::Index in_flight_ = 0;
   std::int64_t builds_ = 0;
   // The current list will still hold after the next step's integration (the last step predicted
