@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <set>
+#include <utility>
 
 #ifdef _OPENMP
 #include <omp.h>
@@ -215,8 +216,10 @@ TEST_CASE("steps with a short pair list run on one thread and the rest on all: b
     std::size_t fewest = SIZE_MAX, most = 0;
     for (int k = 0; k < 4000; ++k) {
       sim.step();
-      fewest = std::min(fewest, sim.system().list.size());
-      most = std::max(most, sim.system().list.size());
+      // (read-only access: the writable system() would make the next step remake its runs)
+      const std::size_t pairs = std::as_const(sim).system().list.size();
+      fewest = std::min(fewest, pairs);
+      most = std::max(most, pairs);
     }
     omp_set_num_threads(1);
     return std::make_tuple(sim.system(), sim.fused_steps(), sim.unshared_steps(), fewest, most);
