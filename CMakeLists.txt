@@ -11,7 +11,7 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
 option(GRANJET_SANITIZE "Build with AddressSanitizer and UBSan" OFF)
 option(GRANJET_NATIVE "Optimise for the build machine (-march=native)" OFF)
-option(GRANJET_AVX "Use AVX (VEX-encoded) instructions when the build machine has them" ON)
+option(GRANJET_AVX "Use AVX2 (VEX-encoded) instructions when the build machine has them" ON)
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(HDF5 REQUIRED COMPONENTS C)
@@ -22,20 +22,21 @@ find_package(Threads REQUIRED)
 find_path(CLI11_INCLUDE CLI/CLI.hpp REQUIRED)
 
 add_compile_options(-Wall -Wextra -Wpedantic -Wshadow)
-# -mavx: the same IEEE operations as SSE2, in three-operand VEX encoding (fewer register copies:
-# the force pass and the integration take ~0.92x the time here, README "Performance"); no FMA,
-# so results are bitwise those of the plain x86-64 build. Only where the build machine runs AVX
-# (the binaries then need it); -ffp-contract=off says so, should a later flag bring FMA in.
+# -mavx2: the same IEEE operations as SSE2, in three-operand VEX encoding (fewer register copies:
+# the force pass and the integration take ~0.92x the time here, README "Performance"), and the
+# contact loop's 3-vectors in one register each (dem/vec4.hpp, which needs AVX2's permutes); no
+# FMA, so results are bitwise those of the plain x86-64 build. Only where the build machine runs
+# AVX2 (the binaries then need it); -ffp-contract=off says so, should a later flag bring FMA in.
 if(GRANJET_NATIVE)
   add_compile_options(-march=native)
 elseif(GRANJET_AVX AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
   try_run(GRANJET_AVX_RUNS GRANJET_AVX_COMPILES ${CMAKE_BINARY_DIR}/avx-check
-          ${CMAKE_SOURCE_DIR}/cmake/avx_check.cpp COMPILE_DEFINITIONS -mavx)
+          ${CMAKE_SOURCE_DIR}/cmake/avx_check.cpp COMPILE_DEFINITIONS -mavx2)
   if(GRANJET_AVX_COMPILES AND GRANJET_AVX_RUNS EQUAL 0)
-    add_compile_options(-mavx -ffp-contract=off)
-    message(STATUS "granjet: building with -mavx (GRANJET_AVX=OFF for plain x86-64)")
+    add_compile_options(-mavx2 -ffp-contract=off)
+    message(STATUS "granjet: building with -mavx2 (GRANJET_AVX=OFF for plain x86-64)")
   else()
-    message(STATUS "granjet: this machine has no AVX: plain x86-64 build")
+    message(STATUS "granjet: this machine has no AVX2: plain x86-64 build")
   endif()
 endif()
 if(GRANJET_SANITIZE)

@@ -124,33 +124,37 @@ class Engine final : public ForceEngine {
   };
   static Eigen::Map<const Vec3> col(const double* p, Eigen::Index i) { return Eigen::Map<const Vec3>(p + 3 * i); }
   static Eigen::Map<Vec3> col(double* p, Eigen::Index i) { return Eigen::Map<Vec3>(p + 3 * i); }
+  // The pair loop's 3-vectors (vec4.hpp): column i of a 3 x n array, and a store into one.
+  using V = PairVec;
+  static V get(const double* p, Eigen::Index i) { return load3<V>(p + 3 * i); }
+  static void put(double* p, Eigen::Index i, const V& v) { store3(p + 3 * i, v); }
 
   // The contact between awake grain i and its listed partner j in slot k: false when apart (a
   // pair that was touching then has its flag cleared; its other slot state is left as it is, no
   // longer meaningful, System). Otherwise stores the pair's force (and torque) and spring in its
   // slot and returns them in c; a pair that was apart starts from a zero spring.
-  [[gnu::always_inline]] bool contact(const View& s, Eigen::Index i, bool ai, const Vec3& x_i, std::int32_t k,
-                                      std::int32_t j, double dt, ContactForce& c) const {
+  [[gnu::always_inline]] bool contact(const View& s, Eigen::Index i, bool ai, const V& x_i, std::int32_t k,
+                                      std::int32_t j, double dt, ContactForce<V>& c) const {
     constexpr int H = Law::history_size;
-    const Vec3 r_ij = x_i - col(s.x, j);
-    const double r2 = r_ij.squaredNorm();
+    const V r_ij = x_i - get(s.x, j);
+    const double r2 = dot(r_ij, r_ij);
     if (r2 >= kTouch2 || r2 == 0.0 || !ai || !s.active[j]) {
       if (s.touching[k]) s.touching[k] = 0;
       return false;
     }
     const bool was_touching = s.touching[k];
     s.touching[k] = 1;
-    const Vec3 v_ij = col(s.v, i) - col(s.v, j);
-    Vec3 w_sum = Vec3::Zero();
-    if constexpr (Law::needs_spin) w_sum = col(s.w, i) + (j < s.n_grains ? Vec3(col(s.w, j)) : Vec3::Zero());
-    Vec3 spv = Vec3::Zero();
+    const V v_ij = get(s.v, i) - get(s.v, j);
+    V w_sum = zero_vector<V>();
+    if constexpr (Law::needs_spin) w_sum = get(s.w, i) + (j < s.n_grains ? get(s.w, j) : zero_vector<V>());
+    V spv = zero_vector<V>();
     double* spring = H ? s.history + static_cast<std::size_t>(k) * H : nullptr;
     if constexpr (H > 0)
-      if (was_touching) spv = Eigen::Map<Vec3>(spring);
+      if (was_touching) spv = load3<V>(spring);
     c = law_(r_ij, r2, v_ij, w_sum, &spv, dt);
-    if constexpr (H > 0) Eigen::Map<Vec3>{spring} = spv;
-    col(s.pair_force, k) = c.force;
-    if constexpr (Law::needs_spin) col(s.pair_torque, k) = c.torque;
+    if constexpr (H > 0) store3(spring, spv);
+    put(s.pair_force, k, c.force);
+    if constexpr (Law::needs_spin) put(s.pair_torque, k, c.torque);
     return true;
   }
 
@@ -168,26 +172,26 @@ class Engine final : public ForceEngine {
     const std::size_t n_moving = sys.moving.size(), n_moving_grains = sys.moving_grains;
     std::int64_t contacts = 0;
     double max_overlap = 0;
-    ContactForce c;
+    ContactForce<V> c;
     for (std::size_t m = 0; m < n_moving_grains; ++m) {
       const Eigen::Index i = moving[m];
       const bool ai = s.active[i];
-      const Vec3 x_i = col(s.x, i);
-      Vec3 f_i = Vec3::Zero(), t_i = Vec3::Zero();
+      const V x_i = get(s.x, i);
+      V f_i = zero_vector<V>(), t_i = zero_vector<V>();
       for (auto k = s.start[i]; k < s.start[i + 1]; ++k) {
         const auto j = s.partner[k];
         if (!contact(s, i, ai, x_i, k, j, dt, c)) continue;
         f_i += c.force;
-        col(s.a, j) -= c.force;
+        put(s.a, j, get(s.a, j) - c.force);
         if constexpr (Law::needs_spin) {
           t_i += c.torque;
-          if (j < ng) col(s.alpha, j) += c.torque;
+          if (j < ng) put(s.alpha, j, get(s.alpha, j) + c.torque);
         }
         ++contacts;
         max_overlap = std::max(max_overlap, c.overlap);
       }
-      col(s.a, i) = (f_i + col(s.a, i)) / kMass;
-      if constexpr (Law::needs_spin) col(s.alpha, i) = (t_i + col(s.alpha, i)) / kInertia;
+      put(s.a, i, (f_i + get(s.a, i)) / kMass);
+      if constexpr (Law::needs_spin) put(s.alpha, i, (t_i + get(s.alpha, i)) / kInertia);
     }
     for (auto m = n_moving_grains; m < n_moving; ++m)  // the wall: reverse pairs only
       col(s.a, moving[m]) = (Vec3::Zero() + col(s.a, moving[m])) / kMass;
@@ -374,7 +378,7 @@ class Engine final : public ForceEngine {
           busy[ch] += std::chrono::duration<double>(Clock::now() - t0).count();
         }
       }
-      ContactForce c;
+      ContactForce<V> c;
       for (int ch = me; ch < chunks; ch += team) {
         const auto t0 = Clock::now();
         const Wait* w = waits[ch].data();
@@ -383,26 +387,26 @@ class Engine final : public ForceEngine {
           for (; w != w_end && w->m == m; ++w) await(ready[w->range], pass, w->need);
           const Eigen::Index i = moving[m];
           const bool ai = s.active[i];
-          const Vec3 x_i = col(s.x, i);
-          Vec3 f_i = Vec3::Zero(), t_i = Vec3::Zero();  // the sum over i's own pairs, in slot order
+          const V x_i = get(s.x, i);
+          V f_i = zero_vector<V>(), t_i = zero_vector<V>();  // the sum over i's own pairs, in slot order
           for (auto k = s.start[i]; k < s.start[i + 1]; ++k) {
             const auto j = s.partner[k];
             if (!contact(s, i, ai, x_i, k, j, dt, c)) continue;
             f_i += c.force;
             if (direct[j]) {  // (only grains are direct)
-              col(s.a, j) -= c.force;
-              if constexpr (Law::needs_spin) col(s.alpha, j) += c.torque;
+              put(s.a, j, get(s.a, j) - c.force);
+              if constexpr (Law::needs_spin) put(s.alpha, j, get(s.alpha, j) + c.torque);
             }
             if constexpr (Law::needs_spin) t_i += c.torque;
             ++contacts;
             max_overlap = std::max(max_overlap, c.overlap);
           }
           if (direct[i]) {  // every reverse pair has arrived
-            col(s.a, i) = (f_i + col(s.a, i)) / kMass;
-            if constexpr (Law::needs_spin) col(s.alpha, i) = (t_i + col(s.alpha, i)) / kInertia;
+            put(s.a, i, (f_i + get(s.a, i)) / kMass);
+            if constexpr (Law::needs_spin) put(s.alpha, i, (t_i + get(s.alpha, i)) / kInertia);
           } else {  // the own sum for now: the gather adds the reverse pairs and divides by m
-            col(s.a, i) = f_i;
-            if constexpr (Law::needs_spin) col(s.alpha, i) = t_i;
+            put(s.a, i, f_i);
+            if constexpr (Law::needs_spin) put(s.alpha, i, t_i);
           }
         }
         busy[ch] += std::chrono::duration<double>(Clock::now() - t0).count();

@@ -9,6 +9,8 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
+#include "dem/vec4.hpp"
+
 namespace gj::dem {
 
 using Vec3 = Eigen::Vector3d;
@@ -45,19 +47,20 @@ struct CundallStrack {
   static constexpr bool needs_spin = true;
   double kt, eta_t, mu;
 
-  // Returns the tangential force on i; updates the spring in place.
-  Vec3 operator()(Vec3& spring, const Vec3& n, const Vec3& g_t, double f_n, double dt) const {
+  // Returns the tangential force on i; updates the spring in place. V: Vec3, or V4 (vec4.hpp).
+  template <class V>
+  V operator()(V& spring, const V& n, const V& g_t, double f_n, double dt) const {
     // Rotate the spring into the current tangent plane, keeping its length.
-    const double len2 = spring.squaredNorm();
+    const double len2 = dot(spring, spring);
     if (len2 > 0) {
-      spring -= spring.dot(n) * n;
-      const double proj2 = spring.squaredNorm();
+      spring -= dot(spring, n) * n;
+      const double proj2 = dot(spring, spring);
       if (proj2 > 0) spring *= std::sqrt(len2 / proj2);
     }
     spring += g_t * dt;
-    Vec3 f = -kt * spring - eta_t * g_t;
+    V f = -kt * spring - eta_t * g_t;
     const double cap = mu * std::max(f_n, 0.0);
-    const double f2 = f.squaredNorm();
+    const double f2 = dot(f, f);
     if (f2 > cap * cap) {
       f *= (f2 > 0 ? cap / std::sqrt(f2) : 0.0);
       spring = -(f + eta_t * g_t) / kt;
@@ -67,9 +70,10 @@ struct CundallStrack {
 };
 
 // What one contact gives particle i (j gets the opposite force and the same torque).
+template <class V = Vec3>
 struct ContactForce {
-  Vec3 force = Vec3::Zero();
-  Vec3 torque = Vec3::Zero();
+  V force = zero_vector<V>();
+  V torque = zero_vector<V>();
   double overlap = 0;
 };
 
@@ -82,21 +86,23 @@ struct ContactLaw {
   static constexpr int history_size = Tangential::history_size;
   static constexpr bool needs_spin = Tangential::needs_spin;
 
-  // Precondition: 0 < r2 < d^2 (the caller has found the pair in contact).
-  ContactForce operator()(const Vec3& r_ij, double r2, const Vec3& v_ij, const Vec3& w_sum,
-                          Vec3* spring, double dt, double d = 1.0) const {
-    ContactForce out;
+  // Precondition: 0 < r2 < d^2 (the caller has found the pair in contact). V: Vec3, or V4
+  // (vec4.hpp: bitwise the same results).
+  template <class V>
+  ContactForce<V> operator()(const V& r_ij, double r2, const V& v_ij, const V& w_sum, V* spring, double dt,
+                             double d = 1.0) const {
+    ContactForce<V> out;
     const double r = std::sqrt(r2);
-    const Vec3 n = r_ij * (1.0 / r);  // one division, not three
+    const V n = r_ij * (1.0 / r);  // one division, not three
     out.overlap = d - r;
-    const double g_n = v_ij.dot(n);
+    const double g_n = dot(v_ij, n);
     const double f_n = normal(out.overlap, g_n);
     out.force = f_n * n;
     if constexpr (needs_spin) {
-      const Vec3 g_t = v_ij - g_n * n - (d / 2) * w_sum.cross(n);
-      const Vec3 f_t = tangential(*spring, n, g_t, f_n, dt);
+      const V g_t = v_ij - g_n * n - (d / 2) * cross(w_sum, n);
+      const V f_t = tangential(*spring, n, g_t, f_n, dt);
       out.force += f_t;
-      out.torque = -(d / 2) * n.cross(f_t);
+      out.torque = -(d / 2) * cross(n, f_t);
     }
     return out;
   }

@@ -1,0 +1,79 @@
+#pragma once
+// The 3-vectors of the contact loop (engine_impl.hpp), and the few operations the contact law
+// (kernels.hpp) needs on them: dot, cross and lane-wise arithmetic.
+//
+// Built with AVX2 (the default where the build machine has it, CMakeLists.txt), a 3-vector is one
+// 256-bit register, gj::dem::V4: lanes 0..2 hold x, y, z, lane 3 is zero. Each operation is the
+// IEEE operation Eigen's Vector3d does, per component and in Eigen's order (a dot product is
+// (a0 b0 + a1 b1) + a2 b2, a cross product Eigen's formula per component), so the law computes
+// bitwise what it computes on Eigen vectors (tests/unit/test_kernels.cpp checks it), in about a
+// third of the instructions: one for three. Elsewhere PairVec is Eigen's Vector3d.
+// Loads and stores touch the three components only (the arrays hold 3-vectors back to back).
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
+#if defined(__AVX2__)
+#include <immintrin.h>
+#endif
+
+namespace gj::dem {
+
+// Eigen's 3-vectors, with the same free functions as V4.
+inline double dot(const Eigen::Vector3d& a, const Eigen::Vector3d& b) { return a.dot(b); }
+inline Eigen::Vector3d cross(const Eigen::Vector3d& a, const Eigen::Vector3d& b) { return a.cross(b); }
+template <class V>
+V zero_vector();
+template <>
+inline Eigen::Vector3d zero_vector<Eigen::Vector3d>() { return Eigen::Vector3d::Zero(); }
+inline Eigen::Vector3d load3(const double* p, Eigen::Vector3d* /*tag*/) { return Eigen::Map<const Eigen::Vector3d>(p); }
+inline void store3(double* p, const Eigen::Vector3d& v) { Eigen::Map<Eigen::Vector3d>{p} = v; }
+
+#if defined(__AVX2__)
+struct V4 {
+  __m256d v;
+};
+inline V4 operator+(V4 a, V4 b) { return {_mm256_add_pd(a.v, b.v)}; }
+inline V4 operator-(V4 a, V4 b) { return {_mm256_sub_pd(a.v, b.v)}; }
+inline V4 operator-(V4 a) { return {_mm256_xor_pd(a.v, _mm256_set1_pd(-0.0))}; }  // (the sign flipped, as -x)
+inline V4 operator*(double s, V4 a) { return {_mm256_mul_pd(_mm256_set1_pd(s), a.v)}; }
+inline V4 operator*(V4 a, double s) { return {_mm256_mul_pd(a.v, _mm256_set1_pd(s))}; }
+inline V4 operator/(V4 a, double s) { return {_mm256_div_pd(a.v, _mm256_set1_pd(s))}; }
+inline V4& operator+=(V4& a, V4 b) { return a = a + b; }
+inline V4& operator-=(V4& a, V4 b) { return a = a - b; }
+inline V4& operator*=(V4& a, double s) { return a = a * s; }
+// (a0 b0 + a1 b1) + a2 b2, as Eigen's Vector3d::dot.
+inline double dot(V4 a, V4 b) {
+  const __m256d p = _mm256_mul_pd(a.v, b.v);
+  const __m128d lo = _mm256_castpd256_pd128(p);
+  const __m128d s01 = _mm_add_sd(lo, _mm_unpackhi_pd(lo, lo));
+  return _mm_cvtsd_f64(_mm_add_sd(s01, _mm256_extractf128_pd(p, 1)));
+}
+// (a1 b2 - a2 b1, a2 b0 - a0 b2, a0 b1 - a1 b0), as Eigen's cross: c = a * yzx(b) - yzx(a) * b
+// holds (z, x, y) in lanes 0..2, and yzx(c) puts them in place.
+inline V4 cross(V4 a, V4 b) {
+  constexpr int kYzx = _MM_SHUFFLE(3, 0, 2, 1);
+  const __m256d c = _mm256_sub_pd(_mm256_mul_pd(a.v, _mm256_permute4x64_pd(b.v, kYzx)),
+                                  _mm256_mul_pd(_mm256_permute4x64_pd(a.v, kYzx), b.v));
+  return {_mm256_permute4x64_pd(c, kYzx)};
+}
+template <>
+inline V4 zero_vector<V4>() { return {_mm256_setzero_pd()}; }
+// p[0..2] (a masked load: p[3] is not read).
+inline V4 load3(const double* p, V4* /*tag*/) {
+  return {_mm256_maskload_pd(p, _mm256_set_epi64x(0, -1, -1, -1))};
+}
+inline void store3(double* p, V4 a) {
+  _mm_storeu_pd(p, _mm256_castpd256_pd128(a.v));
+  _mm_store_sd(p + 2, _mm256_extractf128_pd(a.v, 1));
+}
+using PairVec = V4;
+#else
+using PairVec = Eigen::Vector3d;
+#endif
+
+template <class V>
+V load3(const double* p) {
+  return load3(p, static_cast<V*>(nullptr));
+}
+
+}  // namespace gj::dem
