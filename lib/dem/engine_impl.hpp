@@ -139,7 +139,7 @@ class Engine final : public ForceEngine {
     const V r_ij = x_i - get(s.x, j);
     const double r2 = dot(r_ij, r_ij);
     if (r2 >= kTouch2 || r2 == 0.0 || !ai || !s.active[j]) {
-      if (s.touching[k]) s.touching[k] = 0;
+      s.touching[k] = 0;  // (a store, cheaper here than testing the flag first)
       return false;
     }
     const bool was_touching = s.touching[k];
