@@ -129,17 +129,30 @@ class Engine final : public ForceEngine {
   static V get(const double* p, Eigen::Index i) { return load3<V>(p + 3 * i); }
   static void put(double* p, Eigen::Index i, const V& v) { store3(p + 3 * i, v); }
 
-  // The contact between awake grain i and its listed partner j in slot k: false when apart (a
-  // pair that was touching then has its flag cleared; its other slot state is left as it is, no
-  // longer meaningful, System). Otherwise stores the pair's force (and torque) and spring in its
-  // slot and returns them in c; a pair that was apart starts from a zero spring.
-  [[gnu::always_inline]] bool contact(const View& s, Eigen::Index i, bool ai, const V& x_i, std::int32_t k,
-                                      std::int32_t j, double dt, ContactForce<V>& c) const {
-    constexpr int H = Law::history_size;
-    const V r_ij = x_i - get(s.x, j);
-    const double r2 = dot(r_ij, r_ij);
-    if (r2 >= kTouch2 || r2 == 0.0 || !ai || !s.active[j]) {
+  // Row i's slots are visited in two steps. near() passes over the slots from k on whose pairs are
+  // apart by distance, clearing their flags (a pair that was touching then has its flag cleared;
+  // its other slot state is left as it is, no longer meaningful, System), and returns the first
+  // slot whose pair is within contact distance (or k1), with r_ij and r2. Most slots are apart:
+  // this loop does nothing else (~2/3 of the instructions of the one that did it all).
+  [[gnu::always_inline]] static std::int32_t near(const View& s, const V& x_i, std::int32_t k, std::int32_t k1,
+                                                  V& r_ij, double& r2) {
+    for (; k < k1; ++k) {
+      r_ij = x_i - get(s.x, s.partner[k]);
+      r2 = dot(r_ij, r_ij);
+      if (!(r2 >= kTouch2) && r2 != 0.0) return k;  // (NaN goes on to contact(), as it always did)
       s.touching[k] = 0;  // (a store, cheaper here than testing the flag first)
+    }
+    return k1;
+  }
+  // Then the contact between awake grain i and its listed partner j in slot k, within contact
+  // distance (near()): false when apart all the same (either of them inactive). Otherwise stores
+  // the pair's force (and torque) and spring in its slot and returns them in c; a pair that was
+  // apart starts from a zero spring.
+  [[gnu::always_inline]] bool contact(const View& s, Eigen::Index i, bool ai, const V& r_ij, double r2,
+                                      std::int32_t k, std::int32_t j, double dt, ContactForce<V>& c) const {
+    constexpr int H = Law::history_size;
+    if (!ai || !s.active[j]) {
+      s.touching[k] = 0;
       return false;
     }
     const bool was_touching = s.touching[k];
@@ -178,9 +191,11 @@ class Engine final : public ForceEngine {
       const bool ai = s.active[i];
       const V x_i = get(s.x, i);
       V f_i = zero_vector<V>(), t_i = zero_vector<V>();
-      for (auto k = s.start[i]; k < s.start[i + 1]; ++k) {
+      V r_ij;
+      double r2;
+      for (auto k = s.start[i], k1 = s.start[i + 1]; (k = near(s, x_i, k, k1, r_ij, r2)) < k1; ++k) {
         const auto j = s.partner[k];
-        if (!contact(s, i, ai, x_i, k, j, dt, c)) continue;
+        if (!contact(s, i, ai, r_ij, r2, k, j, dt, c)) continue;
         f_i += c.force;
         put(s.a, j, get(s.a, j) - c.force);
         if constexpr (Law::needs_spin) {
@@ -389,9 +404,11 @@ class Engine final : public ForceEngine {
           const bool ai = s.active[i];
           const V x_i = get(s.x, i);
           V f_i = zero_vector<V>(), t_i = zero_vector<V>();  // the sum over i's own pairs, in slot order
-          for (auto k = s.start[i]; k < s.start[i + 1]; ++k) {
+          V r_ij;
+          double r2;
+          for (auto k = s.start[i], k1 = s.start[i + 1]; (k = near(s, x_i, k, k1, r_ij, r2)) < k1; ++k) {
             const auto j = s.partner[k];
-            if (!contact(s, i, ai, x_i, k, j, dt, c)) continue;
+            if (!contact(s, i, ai, r_ij, r2, k, j, dt, c)) continue;
             f_i += c.force;
             if (direct[j]) {  // (only grains are direct)
               put(s.a, j, get(s.a, j) - c.force);
