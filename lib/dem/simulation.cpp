@@ -11,6 +11,10 @@
 #include "core/repeat_add.hpp"
 #include "core/threads.hpp"
 
+#if defined(__AVX2__)
+#include <immintrin.h>
+#endif
+
 namespace gj::dem {
 
 Simulation::Simulation(const DemParams::Resolved& params, const ParticleSet& grains,
@@ -383,7 +387,11 @@ class Simulation::Work final : public StepWork {
         const std::int64_t from = std::max(r->m, m0), len = std::min(r->m + r->len, m1) - from;
         const std::int64_t m = from, i = r->i + (from - r->m);
         in.ab2_run<Predict>(i, len, ahead);
-        for (std::int64_t k = 0; k < len; ++k) {
+        std::int64_t k = 0;
+#if defined(__AVX2__)
+        for (; k + 4 <= len; k += 4) check_scan4<Predict>(in, scan, m + k, i + k, moved, ahead, t.leaving, wake);
+#endif
+        for (; k < len; ++k) {
           in.check<Predict>(i + k, moved, ahead);
           scan(m + k, i + k, t.leaving, wake);
         }
@@ -396,6 +404,55 @@ class Simulation::Work final : public StepWork {
     t.wake = wake;
     t.ahead = ahead;
   }
+#if defined(__AVX2__)
+  // Integrate::check and FrontScan for the four consecutive particles i .. i + 3 (entries m .. m
+  // + 3 of System::moving) of a run, four lanes at a time: their positions (and reference
+  // positions) are 12 consecutive doubles, turned into x, y and z of the four. The same IEEE
+  // operations per particle as the scalar code, so the same findings; the rare particle that
+  // leaves or may be the front is then handled alone.
+  template <bool Predict>
+  [[gnu::always_inline]] static void check_scan4(const Integrate& in, const FrontScan& scan, std::int64_t m,
+                                                 std::int64_t i, bool& moved, Integrate::Ahead& ahead,
+                                                 std::vector<std::int32_t>& leaving, bool& wake) {
+    // (a0 a1 a2 a3, b0 .., c0 ..) = (x0 y0 z0 x1, y1 z1 x2 y2, z2 x3 y3 z3): per component c, the
+    // four particles' values.
+    auto transpose = [](__m256d a, __m256d b, __m256d c, __m256d& x, __m256d& y, __m256d& z) {
+      x = _mm256_permute4x64_pd(_mm256_blend_pd(_mm256_blend_pd(a, b, 0b0100), c, 0b0010), _MM_SHUFFLE(1, 2, 3, 0));
+      y = _mm256_permute4x64_pd(_mm256_blend_pd(_mm256_blend_pd(b, a, 0b0010), c, 0b0100), _MM_SHUFFLE(2, 3, 0, 1));
+      z = _mm256_permute4x64_pd(_mm256_blend_pd(_mm256_blend_pd(c, b, 0b0010), a, 0b0100), _MM_SHUFFLE(3, 0, 1, 2));
+    };
+    const double* px = in.x + 3 * i;
+    const double* pr = in.x_ref + 3 * i;
+    const __m256d a = _mm256_loadu_pd(px), b = _mm256_loadu_pd(px + 4), c = _mm256_loadu_pd(px + 8);
+    __m256d dx, dy, dz;
+    transpose(_mm256_sub_pd(a, _mm256_loadu_pd(pr)), _mm256_sub_pd(b, _mm256_loadu_pd(pr + 4)),
+              _mm256_sub_pd(c, _mm256_loadu_pd(pr + 8)), dx, dy, dz);
+    // d2 = (dx^2 + dy^2) + dz^2, as check() sums it from zero
+    const __m256d d2 = _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy)), _mm256_mul_pd(dz, dz));
+    if (_mm256_movemask_pd(_mm256_cmp_pd(d2, _mm256_set1_pd(in.limit), _CMP_GT_OQ))) moved = true;
+    if constexpr (Predict) {
+      const __m128d h = _mm_max_pd(_mm256_castpd256_pd128(d2), _mm256_extractf128_pd(d2, 1));
+      ahead.d2 = std::max(ahead.d2, std::max(_mm_cvtsd_f64(h), _mm_cvtsd_f64(_mm_unpackhi_pd(h, h))));
+    }
+    __m256d x, y, z;
+    transpose(a, b, c, x, y, z);
+    int leave = 0, high = 0;
+    if (m < scan.moving_grains)  // (a run is all grains or all wall particles) x^2 + y^2 > r2 || z < z_min
+      leave = _mm256_movemask_pd(_mm256_or_pd(
+          _mm256_cmp_pd(_mm256_add_pd(_mm256_mul_pd(x, x), _mm256_mul_pd(y, y)), _mm256_set1_pd(scan.r2), _CMP_GT_OQ),
+          _mm256_cmp_pd(z, _mm256_set1_pd(scan.z_min), _CMP_LT_OQ)));
+    if (scan.front) {  // height (up_x x + up_y y) + up_z z > h_wake, as Eigen's dot
+      const __m256d h = _mm256_add_pd(
+          _mm256_add_pd(_mm256_mul_pd(_mm256_set1_pd(scan.up[0]), x), _mm256_mul_pd(_mm256_set1_pd(scan.up[1]), y)),
+          _mm256_mul_pd(_mm256_set1_pd(scan.up[2]), z));
+      high = _mm256_movemask_pd(_mm256_cmp_pd(h, _mm256_set1_pd(scan.h_wake), _CMP_GT_OQ));
+    }
+    for (int l = 0; l < 4; ++l) {
+      if (leave >> l & 1) leaving.push_back(static_cast<std::int32_t>(i + l));
+      if ((high >> l & 1) && scan.disturbed(m + l, i + l)) wake = true;
+    }
+  }
+#endif
   const Integrate in_;
   const FrontScan scan_;
   const int mode_;
