@@ -149,7 +149,7 @@ PairList build_cell_list(const Eigen::Matrix3Xd& x, const std::vector<std::int32
   // and at the 13 cells "ahead" of its own (a half of the 26 around it: +z, or the same z and
   // +y, or the same z and y and +x), so each pair of members is tested once, by whichever comes
   // first in cell order. Wall-wall pairs are skipped. The pairs found go to row min(i, j) (i < j
-  // in the list); each row is then sorted. The pair set is exactly that of testing every j > i:
+  // in the list: ordered after the search, which keeps them as found); each row is then sorted. The pair set is exactly that of testing every j > i:
   // the squared distance is the same whichever of the two is first (d and -d square alike).
   // The members in cell order are split into one contiguous range per thread, each writing its
   // pairs into its own buffer.
@@ -169,15 +169,19 @@ PairList build_cell_list(const Eigen::Matrix3Xd& x, const std::vector<std::int32
     out.resize(static_cast<std::size_t>(a1 - a0) * 4 + 64);
     std::size_t len = 0;
     const double* px = x.data();
-    auto test = [&](std::int32_t i, double xi0, double xi1, double xi2, bool wall_i, std::int32_t k0, std::int32_t k1) {
+    // (Locals: the stores through dst could otherwise change what the captures refer to.)
+    const std::int32_t* cells = in_cell.data();
+    auto test = [&, c2, ng32](std::int32_t i, double xi0, double xi1, double xi2, bool wall_i, std::int32_t k0, std::int32_t k1) {
       if (len + static_cast<std::size_t>(k1 - k0) > out.size()) out.resize(2 * out.size() + static_cast<std::size_t>(k1 - k0));
       std::array<std::int32_t, 2>* dst = out.data();
+      std::size_t n_found = len;
       for (auto k = k0; k < k1; ++k) {
-        const std::int32_t j = in_cell[k];
+        const std::int32_t j = cells[k];
         const double d0 = xi0 - px[3 * j], d1 = xi1 - px[3 * j + 1], d2 = xi2 - px[3 * j + 2];
-        dst[len] = {std::min(i, j), std::max(i, j)};
-        len += static_cast<std::size_t>((d0 * d0 + d1 * d1 + d2 * d2 < c2) & !(wall_i & (j >= ng32)));
+        dst[n_found] = {i, j};
+        n_found += static_cast<std::size_t>((d0 * d0 + d1 * d1 + d2 * d2 < c2) & !(wall_i & (j >= ng32)));
       }
+      len = n_found;
     };
     for (std::int64_t a = a0; a < a1; ++a) {
       const std::int32_t i = in_cell[a];
@@ -201,9 +205,13 @@ PairList build_cell_list(const Eigen::Matrix3Xd& x, const std::vector<std::int32
     out.resize(len);
   }
 
-  // The rows, then each row sorted.
+  // The pairs as (min, max), the rows, then each row sorted.
   std::vector<std::array<std::int32_t, 2>> pairs = std::move(buffers[0]);
   for (std::size_t t = 1; t < buffers.size(); ++t) pairs.insert(pairs.end(), buffers[t].begin(), buffers[t].end());
+  for (auto& pr : pairs) {
+    const std::int32_t first = std::min(pr[0], pr[1]), second = std::max(pr[0], pr[1]);
+    pr = {first, second};
+  }
   {
     PairList rows = list_of_pairs(n, pairs);
     list.start = std::move(rows.start);
