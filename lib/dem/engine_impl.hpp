@@ -451,7 +451,7 @@ class Engine final : public ForceEngine {
             if (grain) col(s.alpha, p) = (Vec3(col(s.alpha, p)) + t) / kInertia;
           if (!grain) {  // the grains' push, then the tether and links
             wall_hit_.col(p - ng) = col(s.a, p) * kMass;
-            col(s.a, p) += wall_force(sys, p - ng) / kMass;
+            put(s.a, p, get(s.a, p) + wall_force(sys, p - ng) / kMass);
           }
         }
         busy[ch] += std::chrono::duration<double>(Clock::now() - t0).count();
@@ -472,22 +472,24 @@ class Engine final : public ForceEngine {
     for (Eigen::Index q = 0; q < s.n_wall; ++q) s.target_force += s.a.col(ng + q) * kMass;
     const auto n_links = static_cast<std::int64_t>(s.wall.links.size());
     for (std::int64_t k = 0; k < n_links; ++k) link_force(s, k);
-    for (Eigen::Index q = 0; q < s.n_wall; ++q) s.a.col(ng + q) += wall_force(s, q) / kMass;
+    double* a = s.a.data();
+    for (Eigen::Index q = 0; q < s.n_wall; ++q) put(a, ng + q, get(a, ng + q) + wall_force(s, q) / kMass);
   }
   // The force of link k on its first particle, into link_force_.
   void link_force(const System& s, std::int64_t k) {
     const auto& W = s.wall;
     const Eigen::Index a = s.n_grains + W.links[k][0], b = s.n_grains + W.links[k][1];
-    link_force_.col(k) = link_(s.x.col(a) - s.x.col(b), s.v.col(a) - s.v.col(b), W.rest[k]);
+    const double *x = s.x.data(), *v = s.v.data();
+    put(link_force_.data(), k, link_(get(x, a) - get(x, b), get(v, a) - get(v, b), W.rest[k]));
   }
   // Wall particle q's tether and links (link_force_ filled), summed in a fixed order.
-  [[nodiscard]] Vec3 wall_force(const System& s, Eigen::Index q) const {
+  [[nodiscard]] V wall_force(const System& s, Eigen::Index q) const {
     const auto& W = s.wall;
     const Eigen::Index p = s.n_grains + q;
-    Vec3 f = tether_(s.x.col(p), W.anchor.col(q), s.v.col(p));
+    V f = tether_(get(s.x.data(), p), get(W.anchor.data(), q), get(s.v.data(), p));
     for (auto m = W.lstart[q]; m < W.lstart[q + 1]; ++m) {
       const auto [k, sign] = W.lentries[m];
-      f += sign * link_force_.col(k);
+      f += static_cast<double>(sign) * get(link_force_.data(), k);
     }
     return f;
   }

@@ -111,7 +111,8 @@ struct ContactLaw {
 // A wall particle's tether to its anchor: F = -k_p (x - x_anchor) - eta_p v.
 struct Tether {
   double kp, eta_p;
-  [[nodiscard]] Vec3 operator()(const Vec3& x, const Vec3& anchor, const Vec3& v) const {
+  template <class V>  // Vec3, or V4 (vec4.hpp)
+  [[nodiscard]] V operator()(const V& x, const V& anchor, const V& v) const {
     return -kp * (x - anchor) - eta_p * v;
   }
 };
@@ -120,10 +121,11 @@ struct Tether {
 //   F_a = -[k_p (|r_ab| - L) + eta_p (v_ab . u)] u,  u = r_ab/|r_ab|,  F_b = -F_a.
 struct Link {
   double kp, eta_p;
-  [[nodiscard]] Vec3 operator()(const Vec3& r_ab, const Vec3& v_ab, double rest) const {
-    const double r = r_ab.norm();
-    const Vec3 u = r_ab / r;
-    return -(kp * (r - rest) + eta_p * v_ab.dot(u)) * u;
+  template <class V>  // Vec3, or V4 (vec4.hpp)
+  [[nodiscard]] V operator()(const V& r_ab, const V& v_ab, double rest) const {
+    const double r = std::sqrt(dot(r_ab, r_ab));  // (Eigen's norm())
+    const V u = r_ab / r;
+    return -(kp * (r - rest) + eta_p * dot(v_ab, u)) * u;
   }
 };
 

@@ -447,6 +447,7 @@ class Simulation::Work final : public StepWork {
           _mm256_mul_pd(_mm256_set1_pd(scan.up[2]), z));
       high = _mm256_movemask_pd(_mm256_cmp_pd(h, _mm256_set1_pd(scan.h_wake), _CMP_GT_OQ));
     }
+    if ((leave | high) == 0) return;  // (nearly always: a loop over the lanes would cost a mispredicted exit)
     for (int l = 0; l < 4; ++l) {
       if (leave >> l & 1) leaving.push_back(static_cast<std::int32_t>(i + l));
       if ((high >> l & 1) && scan.disturbed(m + l, i + l)) wake = true;

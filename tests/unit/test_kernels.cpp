@@ -1,7 +1,8 @@
 // The contact law on the pair loop's vectors (dem/vec4.hpp: one AVX2 register per 3-vector where
 // the build has AVX2) gives bitwise what it gives on Eigen's Vector3d, in every branch: new and
-// old springs, sticking and slipping, the frictionless law, clipped and unclipped normals. The
-// physics of the law itself is tested against analytic collisions in tests/physics.
+// old springs, sticking and slipping, the frictionless law, clipped and unclipped normals; so do
+// the wall's tether and link. The physics of the law itself is tested against analytic collisions
+// in tests/physics.
 #include <catch2/catch.hpp>
 
 #include <cstring>
@@ -73,6 +74,21 @@ TEST_CASE("the contact law on the pair loop's vectors is bitwise the law on Eige
   using Smooth = gj::dem::ContactLaw<gj::dem::NormalHooke<false>, gj::dem::Frictionless>;
   int none = 0;
   compare(Smooth{{498.0, 2.88}, {}}, 3, none);
+  // The wall's tether and link kernels.
+  {
+    const gj::dem::Tether tether{10.0, 14.4};
+    const gj::dem::Link link{10.0, 14.4};
+    std::mt19937_64 rng(5);
+    std::uniform_real_distribution<double> u(-1, 1);
+    for (int c = 0; c < 10000; ++c) {
+      double in[9] = {1 + 0.1 * u(rng), 0.1 * u(rng), 0.1 * u(rng), u(rng), u(rng), u(rng), 0.01 * u(rng), 0.01 * u(rng), u(rng)};
+      const Vec3 r(in[0], in[1], in[2]), v(in[3], in[4], in[5]), anchor(in[6], in[7], in[8]);
+      const PairVec rp = gj::dem::load3<PairVec>(in), vp = gj::dem::load3<PairVec>(in + 3),
+                    ap = gj::dem::load3<PairVec>(in + 6);
+      REQUIRE(same_bits(tether(r, anchor, v), tether(rp, ap, vp)));
+      REQUIRE(same_bits(link(r, v, 1.0), link(rp, vp, 1.0)));
+    }
+  }
   // The vector operations by themselves, against Eigen's.
   std::mt19937_64 rng(4);
   std::uniform_real_distribution<double> u(-10, 10);
