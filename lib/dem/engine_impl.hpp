@@ -178,41 +178,77 @@ class Engine final : public ForceEngine {
   // Precondition: a and alpha of every listed particle are zero. The integration step zeroes
   // each particle's storage for the next acceleration as it reads the last one (Simulation::
   // Integrate), so no separate pass over the awake particles is needed here.
-  void pairs_serial(System& sys, double dt) const {
+  //
+  // The slots are visited in one loop over all rows, each slot's row read from row_of_ (rows are
+  // short, ~4 slots, and a loop per row paid a mispredicted exit for each): i's own sum is kept
+  // in own_ (its storage zero between passes) and finished after the loop, a_i = (own + reverse)
+  // / m in the same order of additions as a loop per row.
+  void pairs_serial(System& sys, double dt) {
+    update_rows(sys);
     const View s(sys);
     const Eigen::Index ng = s.n_grains;
     const std::int32_t* moving = sys.moving.data();
+    const std::int32_t* row_of = row_of_.data();
+    double* own_f = own_f_.data();
+    double* own_t = Law::needs_spin ? own_t_.data() : nullptr;
     const std::size_t n_moving = sys.moving.size(), n_moving_grains = sys.moving_grains;
+    const auto n_slots = static_cast<std::int32_t>(sys.list.size());
     std::int64_t contacts = 0;
     double max_overlap = 0;
     ContactForce<V> c;
+    V r_ij;
+    double r2;
+    for (std::int32_t k = 0; (k = near_flat(s, row_of, k, n_slots, r_ij, r2)) < n_slots; ++k) {
+      const std::int32_t i = row_of[k], j = s.partner[k];
+      if (!contact(s, i, s.active[i], r_ij, r2, k, j, dt, c)) continue;
+      put(own_f, i, get(own_f, i) + c.force);
+      put(s.a, j, get(s.a, j) - c.force);
+      if constexpr (Law::needs_spin) {
+        put(own_t, i, get(own_t, i) + c.torque);
+        if (j < ng) put(s.alpha, j, get(s.alpha, j) + c.torque);
+      }
+      ++contacts;
+      max_overlap = std::max(max_overlap, c.overlap);
+    }
     for (std::size_t m = 0; m < n_moving_grains; ++m) {
       const Eigen::Index i = moving[m];
-      const bool ai = s.active[i];
-      const V x_i = get(s.x, i);
-      V f_i = zero_vector<V>(), t_i = zero_vector<V>();
-      V r_ij;
-      double r2;
-      for (auto k = s.start[i], k1 = s.start[i + 1]; (k = near(s, x_i, k, k1, r_ij, r2)) < k1; ++k) {
-        const auto j = s.partner[k];
-        if (!contact(s, i, ai, r_ij, r2, k, j, dt, c)) continue;
-        f_i += c.force;
-        put(s.a, j, get(s.a, j) - c.force);
-        if constexpr (Law::needs_spin) {
-          t_i += c.torque;
-          if (j < ng) put(s.alpha, j, get(s.alpha, j) + c.torque);
-        }
-        ++contacts;
-        max_overlap = std::max(max_overlap, c.overlap);
+      put(s.a, i, (get(own_f, i) + get(s.a, i)) / kMass);
+      put(own_f, i, zero_vector<V>());
+      if constexpr (Law::needs_spin) {
+        put(s.alpha, i, (get(own_t, i) + get(s.alpha, i)) / kInertia);
+        put(own_t, i, zero_vector<V>());
       }
-      put(s.a, i, (f_i + get(s.a, i)) / kMass);
-      if constexpr (Law::needs_spin) put(s.alpha, i, (t_i + get(s.alpha, i)) / kInertia);
     }
     for (auto m = n_moving_grains; m < n_moving; ++m)  // the wall: reverse pairs only
       col(s.a, moving[m]) = (Vec3::Zero() + col(s.a, moving[m])) / kMass;
     sys.contacts = contacts;
     sys.max_overlap = max_overlap;
     sys.gathered = 0;
+  }
+  // near() over the slots of all rows, each with its row's position.
+  [[gnu::always_inline]] static std::int32_t near_flat(const View& s, const std::int32_t* row_of, std::int32_t k,
+                                                       std::int32_t k1, V& r_ij, double& r2) {
+    for (; k < k1; ++k) {
+      r_ij = get(s.x, row_of[k]) - get(s.x, s.partner[k]);
+      r2 = dot(r_ij, r_ij);
+      if (!(r2 >= kTouch2) && r2 != 0.0) return k;  // (NaN goes on to contact(), as it always did)
+      s.touching[k] = 0;
+    }
+    return k1;
+  }
+  // row_of_ for the current list, and own_ sized (zero) for its particles.
+  void update_rows(const System& sys) {
+    if (rows_version_ == sys.list_version && own_f_.cols() == sys.n_grains) return;
+    rows_version_ = sys.list_version;
+    row_of_.resize(sys.list.size());
+    for (std::size_t m = 0; m < sys.moving_grains; ++m) {
+      const auto i = sys.moving[m];
+      std::fill(row_of_.begin() + sys.list.start[i], row_of_.begin() + sys.list.start[i + 1], i);
+    }
+    if (own_f_.cols() != sys.n_grains) {
+      own_f_.setZero(3, sys.n_grains);
+      if constexpr (Law::needs_spin) own_t_.setZero(3, sys.n_grains);
+    }
   }
 
   // Several threads. Thread c of T owns the rows of a contiguous range c of the awake grains,
@@ -500,6 +536,9 @@ class Engine final : public ForceEngine {
   std::vector<Flag> ready_;       // per range (step_and_compute)
   std::vector<std::int64_t> equal_cuts_;  // integrate()'s ranges when the split is not current
   std::int64_t passes_ = 0;       // step_and_compute calls so far
+  std::vector<std::int32_t> row_of_;  // pairs_serial: the row of each slot (for list rows_version_)
+  std::int64_t rows_version_ = -1;
+  Eigen::Matrix3Xd own_f_, own_t_;  // pairs_serial: each grain's own sum (zero between passes)
   Law law_;
   Tether tether_;
   Link link_;
