@@ -613,9 +613,33 @@ void Simulation::update_runs() {
   }
 }
 
+// Grains `leaving` (ascending) are about to become inactive: each one in a run splits it in two
+// (either may be empty), which is what update_runs gives for the new flags (a run is a maximal
+// stretch of consecutive active particles, so its ends stay ends). Dormant grains are in no run.
+void Simulation::split_runs(const std::vector<std::int32_t>& leaving) {
+  for (const auto i : leaving) {
+    auto r = std::upper_bound(runs_.begin(), runs_.end(), i, [](std::int32_t g, const Run& run) { return g < run.i; });
+    if (r == runs_.begin()) continue;
+    --r;
+    const std::int32_t at = i - r->i;
+    if (at >= r->len) continue;
+    const Run tail{r->m + at + 1, i + 1, r->len - at - 1};
+    r->len = at;
+    if (tail.len > 0) r = runs_.insert(r + 1, tail) - 1;
+    if (r->len == 0) runs_.erase(r);
+  }
+}
+
 void Simulation::scatter(std::vector<std::int32_t>& leaving) {
-  if (!leaving.empty()) ++active_changes_;
+  if (leaving.empty()) return;
   std::sort(leaving.begin(), leaving.end());  // records in order of grain index
+  // The runs, when current, lose the leaving grains (what update_runs would find anew).
+  const bool runs_current = runs_version_ == s_.list_version && runs_active_changes_ == active_changes_;
+  ++active_changes_;
+  if (runs_current) {
+    split_runs(leaving);
+    runs_active_changes_ = active_changes_;
+  }
   bool from_dormant = false;
   for (const auto i : leaving) {
     s_.active[i] = 0;

@@ -282,6 +282,7 @@ class Simulation {
   };
   // runs_ for the current list and active flags (remade after a build or a change of the flags).
   void update_runs();
+  void split_runs(const std::vector<std::int32_t>& leaving);
   void post_step(Scan& scan);
   // Moves the dormant grains by the lazy_steps_ rigid steps of lazy_dx_ owed to them, bitwise as
   // that many steps would (gj::repeat_add), and clears the debt.
