@@ -129,15 +129,17 @@ class Engine final : public ForceEngine {
   static V get(const double* p, Eigen::Index i) { return load3<V>(p + 3 * i); }
   static void put(double* p, Eigen::Index i, const V& v) { store3(p + 3 * i, v); }
 
-  // Row i's slots are visited in two steps. near() passes over the slots from k on whose pairs are
-  // apart by distance, clearing their flags (a pair that was touching then has its flag cleared;
-  // its other slot state is left as it is, no longer meaningful, System), and returns the first
-  // slot whose pair is within contact distance (or k1), with r_ij and r2. Most slots are apart:
-  // this loop does nothing else (~2/3 of the instructions of the one that did it all).
-  [[gnu::always_inline]] static std::int32_t near(const View& s, const V& x_i, std::int32_t k, std::int32_t k1,
-                                                  V& r_ij, double& r2) {
+  // Slots are visited in two steps. near() passes over the slots from k on whose pairs are apart
+  // by distance, clearing their flags (a pair that was touching then has its flag cleared; its
+  // other slot state is left as it is, no longer meaningful, System), and returns the first slot
+  // whose pair is within contact distance (or k1), with r_ij and r2. Most slots are apart: this
+  // loop does nothing else (~2/3 of the instructions of the one that did it all). x_of(k): the
+  // position of slot k's row (its grain i).
+  template <class RowPosition>
+  [[gnu::always_inline]] static std::int32_t near(const View& s, const RowPosition& x_of, std::int32_t k,
+                                                  std::int32_t k1, V& r_ij, double& r2) {
     for (; k < k1; ++k) {
-      r_ij = x_i - get(s.x, s.partner[k]);
+      r_ij = x_of(k) - get(s.x, s.partner[k]);
       r2 = dot(r_ij, r_ij);
       if (!(r2 >= kTouch2) && r2 != 0.0) return k;  // (NaN goes on to contact(), as it always did)
       s.touching[k] = 0;  // (a store, cheaper here than testing the flag first)
@@ -198,7 +200,8 @@ class Engine final : public ForceEngine {
     ContactForce<V> c;
     V r_ij;
     double r2;
-    for (std::int32_t k = 0; (k = near_flat(s, row_of, k, n_slots, r_ij, r2)) < n_slots; ++k) {
+    const auto row_position = [&](std::int32_t k) { return get(s.x, row_of[k]); };
+    for (std::int32_t k = 0; (k = near(s, row_position, k, n_slots, r_ij, r2)) < n_slots; ++k) {
       const std::int32_t i = row_of[k], j = s.partner[k];
       if (!contact(s, i, s.active[i], r_ij, r2, k, j, dt, c)) continue;
       put(own_f, i, get(own_f, i) + c.force);
@@ -224,17 +227,6 @@ class Engine final : public ForceEngine {
     sys.contacts = contacts;
     sys.max_overlap = max_overlap;
     sys.gathered = 0;
-  }
-  // near() over the slots of all rows, each with its row's position.
-  [[gnu::always_inline]] static std::int32_t near_flat(const View& s, const std::int32_t* row_of, std::int32_t k,
-                                                       std::int32_t k1, V& r_ij, double& r2) {
-    for (; k < k1; ++k) {
-      r_ij = get(s.x, row_of[k]) - get(s.x, s.partner[k]);
-      r2 = dot(r_ij, r_ij);
-      if (!(r2 >= kTouch2) && r2 != 0.0) return k;  // (NaN goes on to contact(), as it always did)
-      s.touching[k] = 0;
-    }
-    return k1;
   }
   // row_of_ for the current list, and own_ sized (zero) for its particles.
   void update_rows(const System& sys) {
@@ -442,7 +434,8 @@ class Engine final : public ForceEngine {
           V f_i = zero_vector<V>(), t_i = zero_vector<V>();  // the sum over i's own pairs, in slot order
           V r_ij;
           double r2;
-          for (auto k = s.start[i], k1 = s.start[i + 1]; (k = near(s, x_i, k, k1, r_ij, r2)) < k1; ++k) {
+          const auto row_position = [&x_i](std::int32_t) { return x_i; };
+          for (auto k = s.start[i], k1 = s.start[i + 1]; (k = near(s, row_position, k, k1, r_ij, r2)) < k1; ++k) {
             const auto j = s.partner[k];
             if (!contact(s, i, ai, r_ij, r2, k, j, dt, c)) continue;
             f_i += c.force;

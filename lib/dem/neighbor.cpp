@@ -149,8 +149,9 @@ PairList build_cell_list(const Eigen::Matrix3Xd& x, const std::vector<std::int32
   // and at the 13 cells "ahead" of its own (a half of the 26 around it: +z, or the same z and
   // +y, or the same z and y and +x), so each pair of members is tested once, by whichever comes
   // first in cell order. Wall-wall pairs are skipped. The pairs found go to row min(i, j) (i < j
-  // in the list: ordered after the search, which keeps them as found); each row is then sorted. The pair set is exactly that of testing every j > i:
-  // the squared distance is the same whichever of the two is first (d and -d square alike).
+  // in the list: ordered after the search, which keeps them as found); each row is then sorted.
+  // The pair set is exactly that of testing every j > i: the squared distance is the same
+  // whichever of the two is first (d and -d square alike).
   // The members in cell order are split into one contiguous range per thread, each writing its
   // pairs into its own buffer.
   const auto ng32 = static_cast<std::int32_t>(n_grains);
