@@ -509,7 +509,8 @@ class Engine final : public ForceEngine {
     const auto& W = s.wall;
     const Eigen::Index a = s.n_grains + W.links[k][0], b = s.n_grains + W.links[k][1];
     const double *x = s.x.data(), *v = s.v.data();
-    put(link_force_.data(), k, link_(get(x, a) - get(x, b), get(v, a) - get(v, b), W.rest[k]));
+    const V r_ab = get(x, a) - get(x, b), v_ab = get(v, a) - get(v, b);  // (V: not an Eigen expression)
+    put(link_force_.data(), k, link_(r_ab, v_ab, W.rest[k]));
   }
   // Wall particle q's tether and links (link_force_ filled), summed in a fixed order.
   [[nodiscard]] V wall_force(const System& s, Eigen::Index q) const {
