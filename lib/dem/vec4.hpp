@@ -6,8 +6,8 @@
 // 256-bit register, gj::dem::V4: lanes 0..2 hold x, y, z, lane 3 is zero. Each operation is the
 // IEEE operation Eigen's Vector3d does, per component and in Eigen's order (a dot product is
 // (a0 b0 + a1 b1) + a2 b2, a cross product Eigen's formula per component), so the law computes
-// bitwise what it computes on Eigen vectors (tests/unit/test_kernels.cpp checks it), in about a
-// third of the instructions: one for three. Elsewhere PairVec is Eigen's Vector3d.
+// bitwise what it computes on Eigen vectors (tests/unit/test_kernels.cpp checks it), with one
+// instruction where Eigen issues up to three. Elsewhere PairVec is Eigen's Vector3d.
 // Loads and stores touch the three components only (the arrays hold 3-vectors back to back).
 #include <Eigen/Core>
 #include <Eigen/Geometry>
@@ -23,9 +23,12 @@ inline double dot(const Eigen::Vector3d& a, const Eigen::Vector3d& b) { return a
 inline Eigen::Vector3d cross(const Eigen::Vector3d& a, const Eigen::Vector3d& b) { return a.cross(b); }
 template <class V>
 V zero_vector();
+template <class V>
+V load3(const double* p);  // p[0..2]
 template <>
 inline Eigen::Vector3d zero_vector<Eigen::Vector3d>() { return Eigen::Vector3d::Zero(); }
-inline Eigen::Vector3d load3(const double* p, Eigen::Vector3d* /*tag*/) { return Eigen::Map<const Eigen::Vector3d>(p); }
+template <>
+inline Eigen::Vector3d load3<Eigen::Vector3d>(const double* p) { return Eigen::Map<const Eigen::Vector3d>(p); }
 inline void store3(double* p, const Eigen::Vector3d& v) { Eigen::Map<Eigen::Vector3d>{p} = v; }
 
 #if defined(__AVX2__)
@@ -58,8 +61,9 @@ inline V4 cross(V4 a, V4 b) {
 }
 template <>
 inline V4 zero_vector<V4>() { return {_mm256_setzero_pd()}; }
-// p[0..2] (a masked load: p[3] is not read).
-inline V4 load3(const double* p, V4* /*tag*/) {
+// (a masked load: p[3] is not read)
+template <>
+inline V4 load3<V4>(const double* p) {
   return {_mm256_maskload_pd(p, _mm256_set_epi64x(0, -1, -1, -1))};
 }
 inline void store3(double* p, V4 a) {
@@ -70,10 +74,5 @@ using PairVec = V4;
 #else
 using PairVec = Eigen::Vector3d;
 #endif
-
-template <class V>
-V load3(const double* p) {
-  return load3(p, static_cast<V*>(nullptr));
-}
 
 }  // namespace gj::dem

@@ -251,6 +251,31 @@ TEST_CASE("steps with a short pair list run on one thread and the rest on all: b
 #endif
 }
 
+TEST_CASE("AB2's runs split in place as grains scatter: the run of runs remade at every step", "[physics][determinism]") {
+  // A scattering splits the runs of consecutive active particles in place (Simulation::
+  // split_runs); a caller taking the writable system() makes the next step remake them from the
+  // flags (update_runs). Taking it before every step must change nothing, bit for bit, in a run
+  // where many grains scatter.
+  const auto scene = small_scene(3);
+  auto run = [&](bool remake) {
+    Simulation sim(params(0.3), scene.grains, scene.wall, Zone{6, -2});
+    for (int k = 0; k < 6000; ++k) {
+      if (remake) (void)sim.system();
+      sim.step();
+    }
+    return std::make_pair(sim.system(), sim.in_flight());
+  };
+  const auto [a, left_a] = run(false);
+  const auto [b, left_b] = run(true);
+  INFO(left_a << " of " << scene.grains.size() << " grains still in flight");
+  REQUIRE(left_a < scene.grains.size() - 50);  // many scattered
+  CHECK(left_a == left_b);
+  CHECK(a.x == b.x);
+  CHECK(a.v == b.v);
+  CHECK(a.w == b.w);
+  CHECK(same_contact_state(a, b));
+}
+
 TEST_CASE("the pair list's skin changes when lists are built, not the trajectory", "[physics][determinism]") {
   // Only pairs in contact carry a force, every pair closer than d is listed whatever the skin,
   // and each particle sums its forces in a fixed order: so the skin (how often the list is

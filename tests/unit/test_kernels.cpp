@@ -66,7 +66,7 @@ TEST_CASE("the contact law on the pair loop's vectors is bitwise the law on Eige
   const Frictional law{{498.0, 2.88}, {99.6, 1.44, 0.2}};
   int slips = 0;
   compare(law, 1, slips);
-  // Both regimes were met: some contacts slip, most of the others stick.
+  // Both regimes were met: some contacts slip (at the cap), some do not.
   CHECK(slips > 1000);
   CHECK(slips < 19000);
   using Clipped = gj::dem::ContactLaw<gj::dem::NormalHooke<true>, gj::dem::CundallStrack>;
