@@ -3,8 +3,9 @@
 //
 // 1. Pairs: for each awake grain i and listed partner j (grain or wall particle) in contact, the
 //    contact law gives the force on i (and the torque), stored per pair slot; i gets the sum of
-//    its own pairs, j the opposite forces, each particle summing them in slot order. One thread
-//    does it in one pass (pairs_serial), several in one pass each over a range of rows and a
+//    its own pairs, j the opposite forces, each particle summing them in slot order. The
+//    distances are tested first, over all slots at once (list_near), and the slots within
+//    contact distance listed for the law. One thread does it in one pass (pairs_serial), several in one pass each over a range of rows and a
 //    gather for the particles whose pairs span two ranges (pairs_parallel), bitwise the same.
 // 2. Wall: each link once, then per wall particle its tether and links in a fixed order.
 // With several threads, the step's integration can run in the same region, each thread
@@ -13,6 +14,12 @@
 #include <atomic>
 #include <chrono>
 #include <span>
+#include <limits>
+#include <cstring>
+#include <array>
+#if defined(__AVX2__)
+#include <immintrin.h>
+#endif
 
 
 #include "core/threads.hpp"
@@ -129,25 +136,83 @@ class Engine final : public ForceEngine {
   static V get(const double* p, Eigen::Index i) { return load3<V>(p + 3 * i); }
   static void put(double* p, Eigen::Index i, const V& v) { store3(p + 3 * i, v); }
 
-  // Slots are visited in two steps. near() passes over the slots from k on whose pairs are apart
-  // by distance, clearing their flags (a pair that was touching then has its flag cleared; its
-  // other slot state is left as it is, no longer meaningful, System), and returns the first slot
-  // whose pair is within contact distance (or k1), with r_ij and r2. Most slots are apart: this
-  // loop does nothing else (~2/3 of the instructions of the one that did it all). x_of(k): the
-  // position of slot k's row (its grain i).
-  template <class RowPosition>
-  [[gnu::always_inline]] static std::int32_t near(const View& s, const RowPosition& x_of, std::int32_t k,
-                                                  std::int32_t k1, V& r_ij, double& r2) {
-    for (; k < k1; ++k) {
-      r_ij = x_of(k) - get(s.x, s.partner[k]);
-      r2 = dot(r_ij, r_ij);
-      if (!(r2 >= kTouch2) && r2 != 0.0) return k;  // (NaN goes on to contact(), as it always did)
-      s.touching[k] = 0;  // (a store, cheaper here than testing the flag first)
+  // Slots are visited in two passes. list_near() tests the distance of every slot in [k0, k1)
+  // (row_of: each slot's row, grain i), without a branch: the slots within contact distance are
+  // written to `listed` (in slot order; up to 4 entries beyond those are overwritten), the
+  // others' flags cleared (a pair that was touching then has its flag cleared; its other slot
+  // state is left as it is, no longer meaningful, System). A listed slot keeps its flag, which
+  // contact() reads. Returns how many were listed. (A branch per slot on the test, which ~1 slot
+  // in 9 passes at random, was mispredicted ~4,000 times per step; on AVX2 four slots are tested
+  // at once.) The distance is that of contact(): r2 = dot(r_ij, r_ij), r_ij = x_i - x_j.
+  static std::int32_t list_near(const View& s, const std::int32_t* row_of, std::int32_t k0, std::int32_t k1,
+                                std::int32_t* listed) {
+    std::int32_t n_near = 0;
+    std::int32_t k = k0;
+#if defined(__AVX2__)
+    // per mask of four lanes: the byte shuffle that packs the kept 32-bit lanes first, and the
+    // bytes of the kept lanes
+    alignas(16) static constexpr std::array<std::array<std::int8_t, 16>, 16> pack = [] {
+      std::array<std::array<std::int8_t, 16>, 16> t{};
+      for (int mask = 0; mask < 16; ++mask) {
+        int o = 0;
+        for (int l = 0; l < 4; ++l)
+          if (mask >> l & 1) {
+            for (int b = 0; b < 4; ++b) t[mask][4 * o + b] = static_cast<std::int8_t>(4 * l + b);
+            ++o;
+          }
+        for (; o < 4; ++o)
+          for (int b = 0; b < 4; ++b) t[mask][4 * o + b] = -1;
+      }
+      return t;
+    }();
+    static constexpr std::array<std::uint32_t, 16> keep = [] {
+      std::array<std::uint32_t, 16> t{};
+      for (int mask = 0; mask < 16; ++mask)
+        for (int l = 0; l < 4; ++l)
+          if (mask >> l & 1) t[mask] |= 0xffu << (8 * l);
+      return t;
+    }();
+    const double* x = s.x;
+    const __m256d touch2 = _mm256_set1_pd(kTouch2), zero = _mm256_setzero_pd();
+    __m128i kv = _mm_add_epi32(_mm_set1_epi32(k0), _mm_setr_epi32(0, 1, 2, 3));
+    const __m128i four = _mm_set1_epi32(4);
+    for (; k + 4 <= k1; k += 4, kv = _mm_add_epi32(kv, four)) {
+      // r_ij of the four slots squared lane by lane, then turned into x^2, y^2, z^2 of the four
+      const auto sq = [&](std::int32_t kk) {
+        const __m256d r = _mm256_sub_pd(load3<V4>(x + 3 * static_cast<std::int64_t>(row_of[kk])).v,
+                                        load3<V4>(x + 3 * static_cast<std::int64_t>(s.partner[kk])).v);
+        return _mm256_mul_pd(r, r);
+      };
+      const __m256d s0 = sq(k), s1 = sq(k + 1), s2 = sq(k + 2), s3 = sq(k + 3);
+      const __m256d t0 = _mm256_unpacklo_pd(s0, s1), t1 = _mm256_unpackhi_pd(s0, s1);
+      const __m256d t2 = _mm256_unpacklo_pd(s2, s3), t3 = _mm256_unpackhi_pd(s2, s3);
+      const __m256d xx = _mm256_permute2f128_pd(t0, t2, 0x20), yy = _mm256_permute2f128_pd(t1, t3, 0x20),
+                    zz = _mm256_permute2f128_pd(t0, t2, 0x31);
+      const __m256d q = _mm256_add_pd(_mm256_add_pd(xx, yy), zz);  // as dot(): (x^2 + y^2) + z^2
+      // within: !(q >= kTouch2) && q != 0 (NaN goes on to contact(), as it always did)
+      const int in = _mm256_movemask_pd(
+          _mm256_andnot_pd(_mm256_cmp_pd(q, touch2, _CMP_GE_OQ), _mm256_cmp_pd(q, zero, _CMP_NEQ_UQ)));
+      _mm_storeu_si128(reinterpret_cast<__m128i*>(listed + n_near),
+                       _mm_shuffle_epi8(kv, _mm_load_si128(reinterpret_cast<const __m128i*>(pack[in].data()))));
+      n_near += __builtin_popcount(static_cast<unsigned>(in));
+      std::uint32_t t;
+      std::memcpy(&t, s.touching + k, 4);
+      t &= keep[in];
+      std::memcpy(s.touching + k, &t, 4);
     }
-    return k1;
+#endif
+    for (; k < k1; ++k) {
+      const V r = get(s.x, row_of[k]) - get(s.x, s.partner[k]);
+      const double q = dot(r, r);
+      const bool in = !(q >= kTouch2) && q != 0.0;
+      listed[n_near] = k;
+      n_near += in;
+      s.touching[k] = static_cast<char>(s.touching[k] & -static_cast<int>(in));
+    }
+    return n_near;
   }
   // Then the contact between awake grain i and its listed partner j in slot k, within contact
-  // distance (near()): false when apart all the same (either of them inactive). Otherwise stores
+  // distance (list_near()): false when apart all the same (either of them inactive). Otherwise stores
   // the pair's force (and torque) and spring in its slot and returns them in c; a pair that was
   // apart starts from a zero spring.
   [[gnu::always_inline]] bool contact(const View& s, Eigen::Index i, bool ai, const V& r_ij, double r2,
@@ -181,10 +246,11 @@ class Engine final : public ForceEngine {
   // each particle's storage for the next acceleration as it reads the last one (Simulation::
   // Integrate), so no separate pass over the awake particles is needed here.
   //
-  // The slots are visited in one loop over all rows, each slot's row read from row_of_ (rows are
-  // short, ~4 slots, and a loop per row paid a mispredicted exit for each): i's own sum is kept
-  // in own_ (its storage zero between passes) and finished after the loop, a_i = (own + reverse)
-  // / m in the same order of additions as a loop per row.
+  // The slots within contact distance (list_near over all of them) are visited in one loop over
+  // all rows, each slot's row read from row_of_ (rows are short, ~4 slots, and a loop per row
+  // paid a mispredicted exit for each): i's own sum is kept in own_ (its storage zero between
+  // passes) and finished after the loop, a_i = (own + reverse) / m in the same order of
+  // additions as a loop per row.
   void pairs_serial(System& sys, double dt) {
     update_rows(sys);
     const View s(sys);
@@ -200,9 +266,13 @@ class Engine final : public ForceEngine {
     ContactForce<V> c;
     V r_ij;
     double r2;
-    const auto row_position = [&](std::int32_t k) { return get(s.x, row_of[k]); };
-    for (std::int32_t k = 0; (k = near(s, row_position, k, n_slots, r_ij, r2)) < n_slots; ++k) {
-      const std::int32_t i = row_of[k], j = s.partner[k];
+    near_.resize(static_cast<std::size_t>(n_slots) + 4);
+    std::int32_t* const listed = near_.data();
+    const std::int32_t n_near = list_near(s, row_of, 0, n_slots, listed);
+    for (std::int32_t h = 0; h < n_near; ++h) {
+      const std::int32_t k = listed[h], i = row_of[k], j = s.partner[k];
+      r_ij = get(s.x, i) - get(s.x, j);
+      r2 = dot(r_ij, r_ij);
       if (!contact(s, i, s.active[i], r_ij, r2, k, j, dt, c)) continue;
       put(own_f, i, get(own_f, i) + c.force);
       put(s.a, j, get(s.a, j) - c.force);
@@ -261,11 +331,10 @@ class Engine final : public ForceEngine {
   // With a StepWork (step_and_compute), each thread first integrates the particles of its own
   // ranges (range 0 the wall first), in ascending order, telling how far it has come, and goes
   // on to its rows. A row needs the new state of its partners only, all of them later grains
-  // or wall particles: a row waits only where it reaches a particle of another range that may
-  // not be integrated yet (Split::waits). Those are the first grains above the cut, which
-  // their thread integrates first.
+  // or wall particles: before its distances are tested, a range waits only for the particles
+  // of other ranges that its rows reach (Split::waits), the first grains above the cut, which
+  // their thread integrates first, and the wall.
   struct Wait {
-    std::int64_t m;     // the entry of System::moving at whose row the wait is due
     int range;          // the range whose integration it waits for (chunks: the wall)
     std::int64_t need;  // how many of its entries must be integrated (the wall: 1, all)
   };
@@ -275,7 +344,8 @@ class Engine final : public ForceEngine {
     std::vector<std::int64_t> rows;      // range c: entries rows[c] .. rows[c+1] of System::moving
     std::vector<std::int32_t> first;     // range c: the grains with indices in [first[c], first[c+1])
     std::vector<double> busy;            // seconds spent on each range since the split
-    std::vector<std::vector<Wait>> waits;  // per range, ascending m
+    std::vector<std::vector<Wait>> waits;  // per range: the most it needs of each other one
+    std::vector<std::int32_t> slots;       // range c: slots slots[c] .. slots[c+1] (its rows')
     std::vector<char> direct;            // per particle (see above)
     // Per range, the awake particles that are not direct and are gathered by its thread: its own
     // grains, and the wall particles most of whose pairs are its rows (their slots are then in
@@ -304,7 +374,8 @@ class Engine final : public ForceEngine {
     for (int c = 0; c <= chunks; ++c)
       sp.first[c] = c == 0 ? 0 : sp.rows[c] < n_rows ? grains[sp.rows[c]] : static_cast<std::int32_t>(ng);
     sp.busy.assign(chunks, 0.0);
-    std::vector<std::int32_t> first_slot(chunks + 1);  // rows ascend, so each range's slots are contiguous
+    std::vector<std::int32_t>& first_slot = sp.slots;  // rows ascend, so each range's slots are contiguous
+    first_slot.resize(chunks + 1);
     for (int c = 0; c <= chunks; ++c)
       first_slot[c] = sp.rows[c] < n_rows ? L.start[sys.moving[sp.rows[c]]] : static_cast<std::int32_t>(L.size());
     auto chunk_of_slot = [&](std::int32_t k) {
@@ -320,13 +391,11 @@ class Engine final : public ForceEngine {
     sp.direct.assign(sys.size(), 0);
     sp.gathered.assign(chunks, {});
     sp.waits.assign(chunks, {});
-    std::vector<std::int64_t> needed(chunks + 1);  // per range, and the wall: entries waited for so far
+    std::vector<std::int64_t> needed(chunks + 1);  // per range, and the wall: entries waited for
     for (int c = 0; c < chunks; ++c) {
       std::fill(needed.begin(), needed.end(), 0);
-      auto wait_for = [&](std::int64_t m, int r, std::int64_t need) {
-        if (r == c || need <= needed[r]) return;
-        needed[r] = need;
-        sp.waits[c].push_back({m, r, need});
+      auto wait_for = [&](int r, std::int64_t need) {
+        if (r != c) needed[r] = std::max(needed[r], need);
       };
       for (auto m = sp.rows[c]; m < sp.rows[c + 1]; ++m) {
         const auto p = sys.moving[m];
@@ -338,16 +407,18 @@ class Engine final : public ForceEngine {
         const auto k0 = L.start[p], k1 = L.start[p + 1];
         if (k0 == k1) continue;
         const auto* wall_from = std::lower_bound(L.partner.data() + k0, L.partner.data() + k1, static_cast<std::int32_t>(ng));
-        if (wall_from != L.partner.data() + k1) wait_for(m, chunks, 1);
+        if (wall_from != L.partner.data() + k1) wait_for(chunks, 1);
         if (wall_from == L.partner.data() + k0) continue;
         // The ranges up to that of the last grain partner; of that one, the entries up to it.
         const auto last = wall_from[-1];
         const int r_last = range_of_grain(last);
         if (r_last == c) continue;
-        for (int r = c + 1; r < r_last; ++r) wait_for(m, r, sp.rows[r + 1] - sp.rows[r]);
+        for (int r = c + 1; r < r_last; ++r) wait_for(r, sp.rows[r + 1] - sp.rows[r]);
         const auto at = std::lower_bound(grains.begin(), grains.end(), last) - grains.begin();
-        wait_for(m, r_last, at + 1 - sp.rows[r_last]);
+        wait_for(r_last, at + 1 - sp.rows[r_last]);
       }
+      for (int r = 0; r <= chunks; ++r)
+        if (needed[r] > 0) sp.waits[c].push_back({r, needed[r]});
     }
     std::vector<std::int32_t> per_range(chunks);
     for (auto m = sys.moving_grains; m < sys.moving.size(); ++m) {  // the wall
@@ -382,6 +453,7 @@ class Engine final : public ForceEngine {
 
   void pairs_parallel(System& sys, double step_dt, int threads, StepWork* work) {
     update_split(sys, threads);
+    update_rows(sys);
     const View shared(sys);
     const Eigen::Index ng = sys.n_grains;
     const std::int32_t* moving = sys.moving.data();
@@ -391,6 +463,10 @@ class Engine final : public ForceEngine {
     const int chunks = split_.chunks;
     double* busy = split_.busy.data();
     const std::vector<Wait>* waits = split_.waits.data();
+    const std::int32_t* slots = split_.slots.data();
+    const std::int32_t* row_of = row_of_.data();
+    near_.resize(sys.list.size() + 5 * static_cast<std::size_t>(chunks));  // (each range's list 5 longer)
+    std::int32_t* near = near_.data();
     const std::vector<std::int32_t>* gathered = split_.gathered.data();
     const auto n_links = static_cast<std::int64_t>(sys.wall.links.size());
     Flag* ready = ready_.data();
@@ -424,20 +500,23 @@ class Engine final : public ForceEngine {
       ContactForce<V> c;
       for (int ch = me; ch < chunks; ch += team) {
         const auto t0 = Clock::now();
-        const Wait* w = waits[ch].data();
-        const Wait* const w_end = w + (work ? waits[ch].size() : 0);
+        // The partners' new state first (Split::waits), then the distances of the range's slots
+        // (list_near), then each row's listed slots in slot order.
+        if (work)
+          for (const Wait& w : waits[ch]) await(ready[w.range], pass, w.need);
+        std::int32_t* const listed = near + slots[ch] + 5 * ch;
+        const std::int32_t n_near = list_near(s, row_of, slots[ch], slots[ch + 1], listed);
+        listed[n_near] = std::numeric_limits<std::int32_t>::max();  // (a sentinel past the last)
+        const std::int32_t* h = listed;
         for (auto m = rows[ch]; m < rows[ch + 1]; ++m) {
-          for (; w != w_end && w->m == m; ++w) await(ready[w->range], pass, w->need);
           const Eigen::Index i = moving[m];
           const bool ai = s.active[i];
           const V x_i = get(s.x, i);
           V f_i = zero_vector<V>(), t_i = zero_vector<V>();  // the sum over i's own pairs, in slot order
-          V r_ij;
-          double r2;
-          const auto row_position = [&x_i](std::int32_t) { return x_i; };
-          for (auto k = s.start[i], k1 = s.start[i + 1]; (k = near(s, row_position, k, k1, r_ij, r2)) < k1; ++k) {
-            const auto j = s.partner[k];
-            if (!contact(s, i, ai, r_ij, r2, k, j, dt, c)) continue;
+          for (const auto k1 = s.start[i + 1]; *h < k1; ++h) {
+            const std::int32_t k = *h, j = s.partner[k];
+            const V r_ij = x_i - get(s.x, j);
+            if (!contact(s, i, ai, r_ij, dot(r_ij, r_ij), k, j, dt, c)) continue;
             f_i += c.force;
             if (direct[j]) {  // (only grains are direct)
               put(s.a, j, get(s.a, j) - c.force);
@@ -531,6 +610,7 @@ class Engine final : public ForceEngine {
   std::vector<std::int64_t> equal_cuts_;  // integrate()'s ranges when the split is not current
   std::int64_t passes_ = 0;       // step_and_compute calls so far
   std::vector<std::int32_t> row_of_;  // pairs_serial: the row of each slot (for list rows_version_)
+  std::vector<std::int32_t> near_;    // pairs_serial: the slots within contact distance
   std::int64_t rows_version_ = -1;
   Eigen::Matrix3Xd own_f_, own_t_;  // pairs_serial: each grain's own sum (zero between passes)
   Law law_;
