@@ -2,6 +2,7 @@
 // target, thread-count determinism, and "only the effects a scene calls for".
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <set>
 #include <utility>
@@ -11,6 +12,7 @@
 #endif
 
 #include "core/random.hpp"
+#include "dem/kernels.hpp"
 #include "dem/neighbor.hpp"
 #include "dem/simulation.hpp"
 #include "scene/jet.hpp"
@@ -150,6 +152,71 @@ TEST_CASE("a jet on the target: nothing passes through, every grain counted once
   const double displaced = (s.x.rightCols(s.n_wall) - s.wall.anchor).colwise().norm().maxCoeff();
   INFO("largest wall displacement " << displaced << " d with " << sim.in_flight() << " grains left");
   CHECK(displaced < 0.02);
+}
+
+TEST_CASE("the pair pass gives each grain the law summed over its contacts, found by brute force", "[physics][pairs]") {
+  // A dense random cloud: 800 grains in a box at volume fraction ~0.55, placed at random (overlaps
+  // up to ~d), with random velocities and spins: ~1,500 contacts. The forces the engine
+  // computes when the simulation starts (springs all zero) against the contact law applied to
+  // every pair i < j closer than d, summed directly: the pass must find exactly these contacts
+  // (it tests the distances of many slots at once, in lanes of four) on one thread and on two.
+  const int n = 800;
+  const double side = std::cbrt(n * (kPi / 6) / 0.55);
+  gj::Rng rng(17);
+  gj::ParticleSet grains;
+  grains.resize(n);
+  grains.angular_velocity = Eigen::Matrix3Xd(3, n);
+  for (int i = 0; i < n; ++i)
+    for (int c = 0; c < 3; ++c) {
+      grains.position(c, i) = side * rng.uniform();
+      grains.velocity(c, i) = 2 * rng.uniform() - 1;
+      (*grains.angular_velocity)(c, i) = 2 * rng.uniform() - 1;
+    }
+  const auto p = params(0.3, false);
+  const ContactLaw<NormalHooke<false>, CundallStrack> law{{p.kn, p.eta_n}, {p.kt, p.eta_t, p.mu}};
+  Eigen::Matrix3Xd f = Eigen::Matrix3Xd::Zero(3, n), t = Eigen::Matrix3Xd::Zero(3, n);
+  std::int64_t contacts = 0;
+  for (int i = 0; i < n; ++i)
+    for (int j = i + 1; j < n; ++j) {
+      const Vector3d r_ij = grains.position.col(i) - grains.position.col(j);
+      const double r2 = r_ij.squaredNorm();
+      if (!(r2 < 1.0 - 2e-12)) continue;
+      Vector3d spring = Vector3d::Zero();
+      const Vector3d w_sum = grains.angular_velocity->col(i) + grains.angular_velocity->col(j);
+      const auto c = law(r_ij, r2, Vector3d(grains.velocity.col(i) - grains.velocity.col(j)), w_sum, &spring, p.dt);
+      f.col(i) += c.force;
+      f.col(j) -= c.force;
+      t.col(i) += c.torque;
+      t.col(j) += c.torque;
+      ++contacts;
+    }
+  REQUIRE(contacts > n);
+  const double scale = f.colwise().norm().maxCoeff();
+#ifdef _OPENMP
+  const std::vector<int> team = {1, 2};
+#else
+  const std::vector<int> team = {1};
+#endif
+  for (const int threads : team) {
+#ifdef _OPENMP
+    omp_set_num_threads(threads);
+#endif
+    Simulation sim(p, grains, std::nullopt, Zone{}, 10.0);
+    const System& s = sim.system();
+#ifdef _OPENMP
+    omp_set_num_threads(1);
+#endif
+    INFO(threads << " thread(s): " << s.list.size() << " listed slots, " << contacts << " contacts");
+    // (one thread: the one-pass loop; two: the pass per range, then the gather across them)
+    if (threads == 1)
+      CHECK(s.gathered == 0);
+    else
+      CHECK(s.gathered > 0);
+    CHECK(s.contacts == contacts);
+    CHECK(static_cast<std::int64_t>(std::count(s.touching.begin(), s.touching.end(), 1)) == contacts);
+    CHECK((s.a.leftCols(n) * kMass - f).cwiseAbs().maxCoeff() < 1e-12 * scale);
+    CHECK((s.alpha.leftCols(n) * kInertia - t).cwiseAbs().maxCoeff() < 1e-12 * scale);
+  }
 }
 
 TEST_CASE("the same run gives bitwise the same state on 1 and 2 threads", "[physics][determinism]") {
