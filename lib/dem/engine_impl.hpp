@@ -345,6 +345,7 @@ class Engine final : public ForceEngine {
     std::vector<std::int32_t> first;     // range c: the grains with indices in [first[c], first[c+1])
     std::vector<double> busy;            // seconds spent on each range since the split
     std::vector<std::vector<Wait>> waits;  // per range: the most it needs of each other one
+    std::vector<std::int64_t> first_need;  // per range: the most the others need of it
     std::vector<std::int32_t> slots;       // range c: slots slots[c] .. slots[c+1] (its rows')
     std::vector<char> direct;            // per particle (see above)
     // Per range, the awake particles that are not direct and are gathered by its thread: its own
@@ -429,6 +430,9 @@ class Engine final : public ForceEngine {
       // (with no pairs at all, in turn)
       sp.gathered[L.rstart[p] < L.rstart[p + 1] ? most : (m - sys.moving_grains) % chunks].push_back(p);
     }
+    sp.first_need.assign(chunks + 1, 0);
+    for (const auto& w : sp.waits)
+      for (const auto& [r, need] : w) sp.first_need[r] = std::max(sp.first_need[r], need);
     sp.n_gathered = 0;
     for (const auto& g : sp.gathered) sp.n_gathered += static_cast<std::int64_t>(g.size());
     if (static_cast<int>(ready_.size()) < chunks + 1) ready_ = std::vector<Flag>(chunks + 1);
@@ -439,7 +443,6 @@ class Engine final : public ForceEngine {
   struct alignas(64) Flag {
     std::atomic<std::int64_t> done{0};
   };
-  static constexpr std::int64_t kBlock = 256;  // entries integrated between two reports
   static void report(Flag& f, std::int64_t pass, std::int64_t entries) {
     f.done.store((pass << 32) | entries, std::memory_order_release);
   }
@@ -463,6 +466,7 @@ class Engine final : public ForceEngine {
     const int chunks = split_.chunks;
     double* busy = split_.busy.data();
     const std::vector<Wait>* waits = split_.waits.data();
+    const std::int64_t* first_need = split_.first_need.data();
     const std::int32_t* slots = split_.slots.data();
     const std::int32_t* row_of = row_of_.data();
     near_.resize(sys.list.size() + 5 * static_cast<std::size_t>(chunks));  // (each range's list 5 longer)
@@ -489,10 +493,17 @@ class Engine final : public ForceEngine {
             report(ready[chunks], pass, 1);
           }
           report(ready[ch], pass, 0);
-          for (auto m0 = rows[ch]; m0 < rows[ch + 1]; m0 += kBlock) {
-            const auto m1 = std::min(m0 + kBlock, rows[ch + 1]);
-            work->integrate(m0, m1, me);
-            report(ready[ch], pass, m1 - rows[ch]);
+          // In two pieces: first what the other ranges wait for, then the rest. (Each piece
+          // costs a search of the runs and splits one: in blocks of 256 entries, the
+          // integration took 5-15 % longer, steps alternating between the two in one run.)
+          const auto m_first = std::min(rows[ch] + first_need[ch], rows[ch + 1]);
+          if (m_first > rows[ch]) {
+            work->integrate(rows[ch], m_first, me);
+            report(ready[ch], pass, m_first - rows[ch]);
+          }
+          if (rows[ch + 1] > m_first) {
+            work->integrate(m_first, rows[ch + 1], me);
+            report(ready[ch], pass, rows[ch + 1] - rows[ch]);
           }
           busy[ch] += std::chrono::duration<double>(Clock::now() - t0).count();
         }
