@@ -5,21 +5,19 @@
 //    contact law gives the force on i (and the torque), stored per pair slot; i gets the sum of
 //    its own pairs, j the opposite forces, each particle summing them in slot order. The
 //    distances are tested first, over all slots at once (list_near), and the slots within
-//    contact distance listed for the law. One thread does it in one pass (pairs_serial), several in one pass each over a range of rows and a
-//    gather for the particles whose pairs span two ranges (pairs_parallel), bitwise the same.
+//    contact distance listed for the law. One thread does it in one pass (pairs_serial),
+//    several in one pass each over a range of rows and a gather for the particles whose pairs
+//    span two ranges (pairs_parallel), bitwise the same.
 // 2. Wall: each link once, then per wall particle its tether and links in a fixed order.
 // With several threads, the step's integration can run in the same region, each thread
 // integrating its own ranges first (step_and_compute).
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <chrono>
-#include <span>
-#include <limits>
 #include <cstring>
-#include <array>
-#if defined(__AVX2__)
-#include <immintrin.h>
-#endif
+#include <limits>
+#include <span>
 
 
 #include "core/threads.hpp"
@@ -138,8 +136,8 @@ class Engine final : public ForceEngine {
 
   // Slots are visited in two passes. list_near() tests the distance of every slot in [k0, k1)
   // (row_of: each slot's row, grain i), without a branch: the slots within contact distance are
-  // written to `listed` (in slot order; up to 4 entries beyond those are overwritten), the
-  // others' flags cleared (a pair that was touching then has its flag cleared; its other slot
+  // written to `listed` (in slot order; it needs room for k1 - k0 entries, each slot's written
+  // at or before its own place), the others' flags cleared (a pair that was touching then has its flag cleared; its other slot
   // state is left as it is, no longer meaningful, System). A listed slot keeps its flag, which
   // contact() reads. Returns how many were listed. (A branch per slot on the test, which ~1 slot
   // in 9 passes at random, was mispredicted ~4,000 times per step; on AVX2 four slots are tested
@@ -253,6 +251,10 @@ class Engine final : public ForceEngine {
   // additions as a loop per row.
   void pairs_serial(System& sys, double dt) {
     update_rows(sys);
+    if (own_f_.cols() != sys.n_grains) {  // (zero between passes)
+      own_f_.setZero(3, sys.n_grains);
+      if constexpr (Law::needs_spin) own_t_.setZero(3, sys.n_grains);
+    }
     const View s(sys);
     const Eigen::Index ng = s.n_grains;
     const std::int32_t* moving = sys.moving.data();
@@ -266,7 +268,7 @@ class Engine final : public ForceEngine {
     ContactForce<V> c;
     V r_ij;
     double r2;
-    near_.resize(static_cast<std::size_t>(n_slots) + 4);
+    near_.resize(static_cast<std::size_t>(n_slots));
     std::int32_t* const listed = near_.data();
     const std::int32_t n_near = list_near(s, row_of, 0, n_slots, listed);
     for (std::int32_t h = 0; h < n_near; ++h) {
@@ -298,18 +300,14 @@ class Engine final : public ForceEngine {
     sys.max_overlap = max_overlap;
     sys.gathered = 0;
   }
-  // row_of_ for the current list, and own_ sized (zero) for its particles.
+  // row_of_ for the current list.
   void update_rows(const System& sys) {
-    if (rows_version_ == sys.list_version && own_f_.cols() == sys.n_grains) return;
+    if (rows_version_ == sys.list_version) return;
     rows_version_ = sys.list_version;
     row_of_.resize(sys.list.size());
     for (std::size_t m = 0; m < sys.moving_grains; ++m) {
       const auto i = sys.moving[m];
       std::fill(row_of_.begin() + sys.list.start[i], row_of_.begin() + sys.list.start[i + 1], i);
-    }
-    if (own_f_.cols() != sys.n_grains) {
-      own_f_.setZero(3, sys.n_grains);
-      if constexpr (Law::needs_spin) own_t_.setZero(3, sys.n_grains);
     }
   }
 
@@ -469,7 +467,7 @@ class Engine final : public ForceEngine {
     const std::int64_t* first_need = split_.first_need.data();
     const std::int32_t* slots = split_.slots.data();
     const std::int32_t* row_of = row_of_.data();
-    near_.resize(sys.list.size() + 5 * static_cast<std::size_t>(chunks));  // (each range's list 5 longer)
+    near_.resize(sys.list.size() + static_cast<std::size_t>(chunks));  // (each range's list 1 longer)
     std::int32_t* near = near_.data();
     const std::vector<std::int32_t>* gathered = split_.gathered.data();
     const auto n_links = static_cast<std::int64_t>(sys.wall.links.size());
@@ -515,7 +513,7 @@ class Engine final : public ForceEngine {
         // (list_near), then each row's listed slots in slot order.
         if (work)
           for (const Wait& w : waits[ch]) await(ready[w.range], pass, w.need);
-        std::int32_t* const listed = near + slots[ch] + 5 * ch;
+        std::int32_t* const listed = near + slots[ch] + ch;
         const std::int32_t n_near = list_near(s, row_of, slots[ch], slots[ch + 1], listed);
         listed[n_near] = std::numeric_limits<std::int32_t>::max();  // (a sentinel past the last)
         const std::int32_t* h = listed;
@@ -620,8 +618,8 @@ class Engine final : public ForceEngine {
   std::vector<Flag> ready_;       // per range (step_and_compute)
   std::vector<std::int64_t> equal_cuts_;  // integrate()'s ranges when the split is not current
   std::int64_t passes_ = 0;       // step_and_compute calls so far
-  std::vector<std::int32_t> row_of_;  // pairs_serial: the row of each slot (for list rows_version_)
-  std::vector<std::int32_t> near_;    // pairs_serial: the slots within contact distance
+  std::vector<std::int32_t> row_of_;  // the row of each slot (for list rows_version_)
+  std::vector<std::int32_t> near_;    // list_near's lists (pairs_parallel: one per range, each 1 longer)
   std::int64_t rows_version_ = -1;
   Eigen::Matrix3Xd own_f_, own_t_;  // pairs_serial: each grain's own sum (zero between passes)
   Law law_;
