@@ -44,19 +44,19 @@ if(GRANJET_SANITIZE)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
-# Version and git revision, stamped into every output file (/h5md/creator).
-execute_process(COMMAND git describe --always --dirty --abbrev=12
-                WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}
-                OUTPUT_VARIABLE GRANJET_GIT OUTPUT_STRIP_TRAILING_WHITESPACE
-                ERROR_QUIET)
-if(NOT GRANJET_GIT)
-  set(GRANJET_GIT "unknown")
-endif()
-configure_file(lib/core/version.hpp.in ${CMAKE_BINARY_DIR}/generated/granjet/version.hpp @ONLY)
+# Version and git revision, stamped into every output file (/h5md/creator): written at configure
+# time and brought up to date at every build (cmake/version.cmake).
+set(GRANJET_VERSION_HPP ${CMAKE_BINARY_DIR}/generated/granjet/version.hpp)
+set(GRANJET_VERSION_ARGS -DSRC=${CMAKE_SOURCE_DIR} -DIN=${CMAKE_SOURCE_DIR}/lib/core/version.hpp.in
+    -DOUT=${GRANJET_VERSION_HPP} -DVERSION=${PROJECT_VERSION} -P ${CMAKE_SOURCE_DIR}/cmake/version.cmake)
+execute_process(COMMAND ${CMAKE_COMMAND} ${GRANJET_VERSION_ARGS})
+add_custom_target(granjet_version ALL COMMAND ${CMAKE_COMMAND} ${GRANJET_VERSION_ARGS}
+                  BYPRODUCTS ${GRANJET_VERSION_HPP} VERBATIM)
 
 # The library: every .cpp under lib/ (one folder per layer, see ARCHITECTURE.md).
 file(GLOB_RECURSE GRANJET_LIB_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/lib/*.cpp)
 add_library(granjet STATIC ${GRANJET_LIB_SOURCES})
+add_dependencies(granjet granjet_version)
 target_include_directories(granjet PUBLIC ${CMAKE_SOURCE_DIR}/lib ${CMAKE_BINARY_DIR}/generated
                            ${CLI11_INCLUDE})
 target_include_directories(granjet SYSTEM PUBLIC ${HDF5_INCLUDE_DIRS})
