@@ -266,16 +266,13 @@ class Engine final : public ForceEngine {
     std::int64_t contacts = 0;
     double max_overlap = 0;
     ContactForce<V> c;
-    V r_ij;
-    double r2;
     near_.resize(static_cast<std::size_t>(n_slots));
     std::int32_t* const listed = near_.data();
     const std::int32_t n_near = list_near(s, row_of, 0, n_slots, listed);
     for (std::int32_t h = 0; h < n_near; ++h) {
       const std::int32_t k = listed[h], i = row_of[k], j = s.partner[k];
-      r_ij = get(s.x, i) - get(s.x, j);
-      r2 = dot(r_ij, r_ij);
-      if (!contact(s, i, s.active[i], r_ij, r2, k, j, dt, c)) continue;
+      const V r_ij = get(s.x, i) - get(s.x, j);
+      if (!contact(s, i, s.active[i], r_ij, dot(r_ij, r_ij), k, j, dt, c)) continue;
       put(own_f, i, get(own_f, i) + c.force);
       put(s.a, j, get(s.a, j) - c.force);
       if constexpr (Law::needs_spin) {
@@ -493,7 +490,7 @@ class Engine final : public ForceEngine {
           report(ready[ch], pass, 0);
           // In two pieces: first what the other ranges wait for, then the rest. (Each piece
           // costs a search of the runs and splits one: in blocks of 256 entries, the
-          // integration took 5-15 % longer, steps alternating between the two in one run.)
+          // integration took 5-20 % longer, steps alternating between the two in one run.)
           const auto m_first = std::min(rows[ch] + first_need[ch], rows[ch + 1]);
           if (m_first > rows[ch]) {
             work->integrate(rows[ch], m_first, me);

@@ -214,8 +214,10 @@ TEST_CASE("the pair pass gives each grain the law summed over its contacts, foun
       CHECK(s.gathered > 0);
     CHECK(s.contacts == contacts);
     CHECK(static_cast<std::int64_t>(std::count(s.touching.begin(), s.touching.end(), 1)) == contacts);
-    CHECK((s.a.leftCols(n) * kMass - f).cwiseAbs().maxCoeff() < 1e-12 * scale);
-    CHECK((s.alpha.leftCols(n) * kInertia - t).cwiseAbs().maxCoeff() < 1e-12 * scale);
+    // (the sums are added in another order here: round-off only, 1.2e-16 and 9e-19 of the
+    // largest force as measured; a missed or extra contact also changes the counts above)
+    CHECK((s.a.leftCols(n) * kMass - f).cwiseAbs().maxCoeff() < 1e-14 * scale);
+    CHECK((s.alpha.leftCols(n) * kInertia - t).cwiseAbs().maxCoeff() < 1e-14 * scale);
   }
 }
 
