@@ -315,10 +315,11 @@ class Engine final : public ForceEngine {
   //    "direct": every pair in which j is the partner, and j's own row, lie in range c, so one
   //    thread adds them in slot order and j's row finishes it, a_j = (own + reverse) / m. Most
   //    grains are direct; the others (partners on both sides of a range boundary) and the wall
-  //    keep their own sum in a. The wall's links are computed alongside.
-  // 2. Gather, over those others only: each sums the pairs where it is the partner, with the
-  //    opposite force, in slot order, and adds its own sum; a wall particle then its tether and
-  //    links, as wall_serial does.
+  //    keep their own sum in a.
+  // 2. Gather, over those others only, each range's as soon as the pair passes it reads are done:
+  //    each sums the pairs where it is the partner, with the opposite force, in slot order, and
+  //    adds its own sum; a wall particle then its tether and links (computed by the thread that
+  //    gathers the wall, just before), as wall_serial does.
   // Either way the result is bitwise the one-thread result, and Newton's third law holds exactly,
   // wherever the ranges are cut. They are cut anew with each pair list, for equal time: each
   // range's work is timed, and the next cuts are placed by those times (dem/balance.hpp).
@@ -344,9 +345,14 @@ class Engine final : public ForceEngine {
     std::vector<std::int32_t> slots;       // range c: slots slots[c] .. slots[c+1] (its rows')
     std::vector<char> direct;            // per particle (see above)
     // Per range, the awake particles that are not direct and are gathered by its thread: its own
-    // grains, and the wall particles most of whose pairs are its rows (their slots are then in
-    // that thread's cache).
+    // grains and, for one range (wall_range, the one with most of the wall's pairs, whose slots
+    // are then in its thread's cache), every wall particle. That range's thread also computes the
+    // links, just before its gather.
     std::vector<std::vector<std::int32_t>> gathered;
+    int wall_range = 0;
+    // Per range, the other ranges whose pair passes its gather reads (the slots of its gathered
+    // particles' reverse pairs): it waits for those only, not for every range.
+    std::vector<std::vector<int>> gather_waits;
     std::int64_t n_gathered = 0;
   };
   void update_split(const System& sys, int chunks) {
@@ -416,14 +422,19 @@ class Engine final : public ForceEngine {
       for (int r = 0; r <= chunks; ++r)
         if (needed[r] > 0) sp.waits[c].push_back({r, needed[r]});
     }
-    std::vector<std::int32_t> per_range(chunks);
-    for (auto m = sys.moving_grains; m < sys.moving.size(); ++m) {  // the wall
-      const auto p = sys.moving[m];
-      std::fill(per_range.begin(), per_range.end(), 0);
-      for (auto r = L.rstart[p]; r < L.rstart[p + 1]; ++r) ++per_range[chunk_of_slot(L.rslot[r])];
-      const auto most = std::max_element(per_range.begin(), per_range.end()) - per_range.begin();
-      // (with no pairs at all, in turn)
-      sp.gathered[L.rstart[p] < L.rstart[p + 1] ? most : (m - sys.moving_grains) % chunks].push_back(p);
+    std::vector<std::int64_t> per_range(chunks, 0);  // the wall's pairs in each range
+    for (auto m = sys.moving_grains; m < sys.moving.size(); ++m)
+      for (auto r = L.rstart[sys.moving[m]]; r < L.rstart[sys.moving[m] + 1]; ++r) ++per_range[chunk_of_slot(L.rslot[r])];
+    sp.wall_range = static_cast<int>(std::max_element(per_range.begin(), per_range.end()) - per_range.begin());
+    for (auto m = sys.moving_grains; m < sys.moving.size(); ++m) sp.gathered[sp.wall_range].push_back(sys.moving[m]);
+    sp.gather_waits.assign(chunks, {});
+    std::vector<char> reads(chunks);
+    for (int c = 0; c < chunks; ++c) {
+      std::fill(reads.begin(), reads.end(), 0);
+      for (const auto p : sp.gathered[c])
+        for (auto r = L.rstart[p]; r < L.rstart[p + 1]; ++r) reads[chunk_of_slot(L.rslot[r])] = 1;
+      for (int r = 0; r < chunks; ++r)
+        if (reads[r] && r != c) sp.gather_waits[c].push_back(r);
     }
     sp.first_need.assign(chunks + 1, 0);
     for (const auto& w : sp.waits)
@@ -431,10 +442,12 @@ class Engine final : public ForceEngine {
     sp.n_gathered = 0;
     for (const auto& g : sp.gathered) sp.n_gathered += static_cast<std::int64_t>(g.size());
     if (static_cast<int>(ready_.size()) < chunks + 1) ready_ = std::vector<Flag>(chunks + 1);
+    if (static_cast<int>(paired_.size()) < chunks) paired_ = std::vector<Flag>(chunks);
   }
 
   // How far the integration of a range (or the wall) has come in this step_and_compute call:
-  // (call number << 32) | entries done. It only grows, from call to call and within one.
+  // (call number << 32) | entries done. It only grows, from call to call and within one. (The
+  // same for a range's pair pass, paired_: (pairs_parallel call << 32) | 1 once it is done.)
   struct alignas(64) Flag {
     std::atomic<std::int64_t> done{0};
   };
@@ -469,7 +482,10 @@ class Engine final : public ForceEngine {
     const std::vector<std::int32_t>* gathered = split_.gathered.data();
     const auto n_links = static_cast<std::int64_t>(sys.wall.links.size());
     Flag* ready = ready_.data();
-    const std::int64_t pass = work ? ++passes_ : 0;
+    Flag* paired = paired_.data();
+    const int wall_range = split_.wall_range;
+    const std::vector<int>* gather_waits = split_.gather_waits.data();
+    const std::int64_t pass = work ? ++passes_ : 0, call = ++calls_;
     std::int64_t contacts = 0;
     double max_overlap = 0;
     using Clock = std::chrono::steady_clock;
@@ -540,17 +556,25 @@ class Engine final : public ForceEngine {
             if constexpr (Law::needs_spin) put(s.alpha, i, t_i);
           }
         }
+        report(paired[ch], call, 1);
         busy[ch] += std::chrono::duration<double>(Clock::now() - t0).count();
       }
-      if (work && n_links > 0) await(ready[chunks], pass, 1);  // the links read the wall's new state
-#pragma omp for schedule(static) nowait
-      for (std::int64_t k = 0; k < n_links; ++k) link_force(sys, k);
       if (work) work->dormant(me, team);
-#pragma omp barrier
-      // Every touching slot holds its force now (the others hold nothing meaningful: skipped,
-      // which is bitwise the same as adding the zeros they stand for).
+      // The gather, no barrier before it: each range waits for the pair passes it reads
+      // (Split::gather_waits), which every thread runs before any gather of its own. A barrier
+      // made each thread wait for the slower one twice a step, before and after the gather
+      // (~25e3 cycles a step in all, 8 % of it, on the standard scene). Every touching slot of
+      // those passes holds its force then (the others hold nothing meaningful: skipped, which is
+      // bitwise the same as adding the zeros they stand for).
       for (int ch = me; ch < chunks; ch += team) {
         const auto t0 = Clock::now();
+        if (ch == wall_range) {
+          // The wall's new state first (its integration zeroes the storage the gather writes,
+          // and the links read it)
+          if (work) await(ready[chunks], pass, 1);
+          for (std::int64_t k = 0; k < n_links; ++k) link_force(sys, k);
+        }
+        for (const int r : gather_waits[ch]) await(paired[r], call, 1);
         for (const Eigen::Index p : gathered[ch]) {
           const bool grain = p < ng;
           Vec3 f = Vec3::Zero(), t = Vec3::Zero();
@@ -614,7 +638,9 @@ class Engine final : public ForceEngine {
   Split split_;                   // pairs_parallel's ranges, remade with the list
   std::vector<Flag> ready_;       // per range (step_and_compute)
   std::vector<std::int64_t> equal_cuts_;  // integrate()'s ranges when the split is not current
+  std::vector<Flag> paired_;      // per range: its pair pass is done (pairs_parallel)
   std::int64_t passes_ = 0;       // step_and_compute calls so far
+  std::int64_t calls_ = 0;        // pairs_parallel calls so far
   std::vector<std::int32_t> row_of_;  // the row of each slot (for list rows_version_)
   std::vector<std::int32_t> near_;    // list_near's lists (pairs_parallel: one per range, each 1 longer)
   std::int64_t rows_version_ = -1;
