@@ -318,8 +318,8 @@ class Engine final : public ForceEngine {
   //    keep their own sum in a.
   // 2. Gather, over those others only, each range's as soon as the pair passes it reads are done:
   //    each sums the pairs where it is the partner, with the opposite force, in slot order, and
-  //    adds its own sum; a wall particle then its tether and links (computed by the thread that
-  //    gathers the wall, just before), as wall_serial does.
+  //    adds its own sum; a wall particle then its tether and links (computed by range 0's thread
+  //    before its rows), as wall_serial does.
   // Either way the result is bitwise the one-thread result, and Newton's third law holds exactly,
   // wherever the ranges are cut. They are cut anew with each pair list, for equal time: each
   // range's work is timed, and the next cuts are placed by those times (dem/balance.hpp).
@@ -345,14 +345,14 @@ class Engine final : public ForceEngine {
     std::vector<std::int32_t> slots;       // range c: slots slots[c] .. slots[c+1] (its rows')
     std::vector<char> direct;            // per particle (see above)
     // Per range, the awake particles that are not direct and are gathered by its thread: its own
-    // grains and, for one range (wall_range, the one with most of the wall's pairs, whose slots
-    // are then in its thread's cache), every wall particle. That range's thread also computes the
-    // links, just before its gather.
+    // grains, and the wall particles whose last pair is in its rows (so that the ranges before,
+    // which it reads too, are usually done by then; a wall particle with no pairs goes to the
+    // ranges in turn).
     std::vector<std::vector<std::int32_t>> gathered;
-    int wall_range = 0;
     // Per range, the other ranges whose pair passes its gather reads (the slots of its gathered
     // particles' reverse pairs): it waits for those only, not for every range.
     std::vector<std::vector<int>> gather_waits;
+    std::vector<char> gathers_wall;  // per range: it gathers wall particles (which read the links)
     std::int64_t n_gathered = 0;
   };
   void update_split(const System& sys, int chunks) {
@@ -422,11 +422,14 @@ class Engine final : public ForceEngine {
       for (int r = 0; r <= chunks; ++r)
         if (needed[r] > 0) sp.waits[c].push_back({r, needed[r]});
     }
-    std::vector<std::int64_t> per_range(chunks, 0);  // the wall's pairs in each range
-    for (auto m = sys.moving_grains; m < sys.moving.size(); ++m)
-      for (auto r = L.rstart[sys.moving[m]]; r < L.rstart[sys.moving[m] + 1]; ++r) ++per_range[chunk_of_slot(L.rslot[r])];
-    sp.wall_range = static_cast<int>(std::max_element(per_range.begin(), per_range.end()) - per_range.begin());
-    for (auto m = sys.moving_grains; m < sys.moving.size(); ++m) sp.gathered[sp.wall_range].push_back(sys.moving[m]);
+    sp.gathers_wall.assign(chunks, 0);
+    for (auto m = sys.moving_grains; m < sys.moving.size(); ++m) {  // the wall
+      const auto p = sys.moving[m];
+      const int c = L.rstart[p] < L.rstart[p + 1] ? chunk_of_slot(L.rslot[L.rstart[p + 1] - 1])
+                                                  : static_cast<int>((m - sys.moving_grains) % chunks);
+      sp.gathered[c].push_back(p);
+      sp.gathers_wall[c] = 1;
+    }
     sp.gather_waits.assign(chunks, {});
     std::vector<char> reads(chunks);
     for (int c = 0; c < chunks; ++c) {
@@ -447,7 +450,8 @@ class Engine final : public ForceEngine {
 
   // How far the integration of a range (or the wall) has come in this step_and_compute call:
   // (call number << 32) | entries done. It only grows, from call to call and within one. (The
-  // same for a range's pair pass, paired_: (pairs_parallel call << 32) | 1 once it is done.)
+  // same for a range's pair pass, paired_, and the links, linked_: (pairs_parallel call << 32) | 1
+  // once done.)
   struct alignas(64) Flag {
     std::atomic<std::int64_t> done{0};
   };
@@ -483,7 +487,8 @@ class Engine final : public ForceEngine {
     const auto n_links = static_cast<std::int64_t>(sys.wall.links.size());
     Flag* ready = ready_.data();
     Flag* paired = paired_.data();
-    const int wall_range = split_.wall_range;
+    Flag& linked = linked_;
+    const char* gathers_wall = split_.gathers_wall.data();
     const std::vector<int>* gather_waits = split_.gather_waits.data();
     const std::int64_t pass = work ? ++passes_ : 0, call = ++calls_;
     std::int64_t contacts = 0;
@@ -519,13 +524,20 @@ class Engine final : public ForceEngine {
           busy[ch] += std::chrono::duration<double>(Clock::now() - t0).count();
         }
       }
+      if (me == 0) {  // the links (on the wall's new state: range 0, integrated by this thread)
+        const auto t0 = Clock::now();
+        for (std::int64_t k = 0; k < n_links; ++k) link_force(sys, k);
+        report(linked, call, 1);
+        busy[0] += std::chrono::duration<double>(Clock::now() - t0).count();
+      }
       ContactForce<V> c;
       for (int ch = me; ch < chunks; ch += team) {
-        const auto t0 = Clock::now();
         // The partners' new state first (Split::waits), then the distances of the range's slots
-        // (list_near), then each row's listed slots in slot order.
+        // (list_near), then each row's listed slots in slot order. (The busy times leave the
+        // waits out: they measure a range's work, which the next cuts share out.)
         if (work)
           for (const Wait& w : waits[ch]) await(ready[w.range], pass, w.need);
+        const auto t0 = Clock::now();
         std::int32_t* const listed = near + slots[ch] + ch;
         const std::int32_t n_near = list_near(s, row_of, slots[ch], slots[ch + 1], listed);
         listed[n_near] = std::numeric_limits<std::int32_t>::max();  // (a sentinel past the last)
@@ -567,14 +579,10 @@ class Engine final : public ForceEngine {
       // those passes holds its force then (the others hold nothing meaningful: skipped, which is
       // bitwise the same as adding the zeros they stand for).
       for (int ch = me; ch < chunks; ch += team) {
-        const auto t0 = Clock::now();
-        if (ch == wall_range) {
-          // The wall's new state first (its integration zeroes the storage the gather writes,
-          // and the links read it)
-          if (work) await(ready[chunks], pass, 1);
-          for (std::int64_t k = 0; k < n_links; ++k) link_force(sys, k);
-        }
+        // (the links, done after the wall's integration, which zeroes the storage written here)
+        if (gathers_wall[ch]) await(linked, call, 1);
         for (const int r : gather_waits[ch]) await(paired[r], call, 1);
+        const auto t0 = Clock::now();
         for (const Eigen::Index p : gathered[ch]) {
           const bool grain = p < ng;
           Vec3 f = Vec3::Zero(), t = Vec3::Zero();
@@ -639,6 +647,7 @@ class Engine final : public ForceEngine {
   std::vector<Flag> ready_;       // per range (step_and_compute)
   std::vector<std::int64_t> equal_cuts_;  // integrate()'s ranges when the split is not current
   std::vector<Flag> paired_;      // per range: its pair pass is done (pairs_parallel)
+  Flag linked_;                   // the links are done (pairs_parallel)
   std::int64_t passes_ = 0;       // step_and_compute calls so far
   std::int64_t calls_ = 0;        // pairs_parallel calls so far
   std::vector<std::int32_t> row_of_;  // the row of each slot (for list rows_version_)
