@@ -302,7 +302,9 @@ class Engine final : public ForceEngine {
     if (rows_version_ == sys.list_version) return;
     rows_version_ = sys.list_version;
     row_of_.resize(sys.list.size());
-    for (std::size_t m = 0; m < sys.moving_grains; ++m) {
+    const auto n_rows = static_cast<std::int64_t>(sys.moving_grains);
+#pragma omp parallel for schedule(static)
+    for (std::int64_t m = 0; m < n_rows; ++m) {
       const auto i = sys.moving[m];
       std::fill(row_of_.begin() + sys.list.start[i], row_of_.begin() + sys.list.start[i + 1], i);
     }
@@ -393,9 +395,10 @@ class Engine final : public ForceEngine {
     sp.direct.assign(sys.size(), 0);
     sp.gathered.assign(chunks, {});
     sp.waits.assign(chunks, {});
-    std::vector<std::int64_t> needed(chunks + 1);  // per range, and the wall: entries waited for
+    // (the ranges in parallel: each writes its own rows' flags, gathered and waits only)
+#pragma omp parallel for schedule(static)
     for (int c = 0; c < chunks; ++c) {
-      std::fill(needed.begin(), needed.end(), 0);
+      std::vector<std::int64_t> needed(chunks + 1, 0);  // per range, and the wall: entries waited for
       auto wait_for = [&](int r, std::int64_t need) {
         if (r != c) needed[r] = std::max(needed[r], need);
       };

@@ -89,19 +89,31 @@ PairList build_cell_list(const Eigen::Matrix3Xd& x, const std::vector<std::int32
   list.cutoff = cutoff;
   list.x_ref = std::move(reuse);
   list.x_ref.resize(3, n);  // (a no-op at the same size)
-  for (const auto i : members) list.x_ref.col(i) = x.col(i);
   if (members.empty()) {
     finish(list, Rows(n));
     return list;
   }
 
-  // The box follows the listed particles.
-  Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
-  for (const auto i : members) {
-    lo = lo.cwiseMin(x.col(i));
-    hi = hi.cwiseMax(x.col(i));
-  }
+  // The reference positions, and the box, which follows the listed particles (each thread's box
+  // of its part, then theirs: the same box, min and max being exact).
   const auto n_members = static_cast<std::int64_t>(members.size());
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
+#pragma omp parallel
+  {
+    Eigen::Vector3d lo_t = lo, hi_t = hi;
+#pragma omp for schedule(static) nowait
+    for (std::int64_t m = 0; m < n_members; ++m) {
+      const auto i = members[m];
+      list.x_ref.col(i) = x.col(i);
+      lo_t = lo_t.cwiseMin(x.col(i));
+      hi_t = hi_t.cwiseMax(x.col(i));
+    }
+#pragma omp critical
+    {
+      lo = lo.cwiseMin(lo_t);
+      hi = hi.cwiseMax(hi_t);
+    }
+  }
   // Cells at least `cutoff` wide, widened when they would far outnumber the particles (a few
   // grains far away from the rest).
   double cell = cutoff;
