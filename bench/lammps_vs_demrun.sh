@@ -22,7 +22,7 @@
 # THREADS ("1 2", demrun; "" runs none and keeps WORK's traj.h5 for the scene check), RANKS ("1 2",
 # LAMMPS; more than 1 needs MPI), LMP (lmp), WORK (scratch folder),
 # FRAME_DT (demrun's frames, default 25: LAMMPS writes no trajectory, so demrun writes few),
-# CORE_CHECK (1: time one job on each core per round, see core_check).
+# CORE_CHECK (1: time the one-thread run alone on each core per round, see core_check).
 set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
 die() { echo "lammps_vs_demrun: $*" >&2; exit 1; }
@@ -54,19 +54,23 @@ fi
 lmp_version=$(grep -m1 "Large-scale Atomic" <<<"$lmp_help" | sed 's/^.*Simulator - /LAMMPS /' || true)
 lmp_version=${lmp_version:-LAMMPS}
 
-# The two cores of this machine can differ in speed for memory-heavy work, and which is slower
-# changes by the minute (README, "Performance"): each round also runs the same one-thread demrun
-# job (the scene to t = 10) on both cores at once and prints the two times, which a two-thread
-# run's speed-up is bounded by (1 + slow/fast). CORE_CHECK=0 skips it.
-core_check() {
+# The two cores of this machine can differ in speed for memory-heavy work (README, "Performance"),
+# and a two-thread run can be no faster than both cores' capacity together. So each round also
+# runs demrun's one-thread job alone on core 0, then alone on core 1 (taskset), and the table
+# gives that bound: with t0 and t1 the two times, both cores together would take 1 / (1/t0 + 1/t1)
+# (the work shared in proportion to their speeds, nothing lost to sharing it), which bounds the
+# speed-up of two threads over one thread on the faster core by 1 + fast/slow. CORE_CHECK=0
+# skips it (it adds two one-thread runs to each round).
+core_check() {  # ROUND: one row "round core0_s core1_s" in cores.tsv
   [ "${CORE_CHECK:-1}" = 1 ] && [ "$(nproc)" -ge 2 ] && command -v taskset >/dev/null || return 0
   local c
   for c in 0 1; do
-    taskset -c "$c" /usr/bin/time -f "%e" -o "core$c.txt" "$BIN/demrun" --jet jet.h5 --wall wall.h5 --t-end 10 \
-      --threads 1 --frame-dt 25 --dt "$DT" --progress none -o "core$c.h5" >/dev/null 2>&1 &
+    taskset -c "$c" /usr/bin/time -f "%e" -o "core$c.txt" "$BIN/demrun" --jet jet.h5 --wall wall.h5 --t-end "$T_END" \
+      --threads 1 --frame-dt "$FRAME_DT" --dt "$DT" --progress none -o "core$c.h5" >/dev/null 2>&1 ||
+      die "the one-thread run on core $c failed"
   done
-  wait
-  echo "cores (the same one-thread demrun to t = 10 on both at once): core 0 $(cat core0.txt) s, core 1 $(cat core1.txt) s"
+  printf "%s\t%s\t%s\n" "$1" "$(cat core0.txt)" "$(cat core1.txt)" >> cores.tsv
+  echo "cores (the one-thread run alone on each): core 0 $(cat core0.txt) s, core 1 $(cat core1.txt) s"
   rm -f core0.h5 core1.h5
 }
 
@@ -98,7 +102,7 @@ PY
     "$(cat mem.* | awk '{s+=$1} END {print s}')" >> lammps.tsv
   echo "LAMMPS, $np rank(s): $wall s"
 }
-: > "$WORK/demrun.tsv"; : > "$WORK/lammps.tsv"
+: > "$WORK/demrun.tsv"; : > "$WORK/lammps.tsv"; : > "$WORK/cores.tsv"
 for round in $(seq "$REPEAT"); do
   echo "== round $round of $REPEAT: demrun (bench/demrun_standard.sh, --dt $DT, $STEPS steps), then LAMMPS =="
   : > "$WORK/round.tsv"
@@ -106,7 +110,7 @@ for round in $(seq "$REPEAT"); do
     TSV=$WORK/round.tsv bash "$here/demrun_standard.sh"
   sed "s/^/$round\t/" "$WORK/round.tsv" >> "$WORK/demrun.tsv"
   cd "$WORK"
-  core_check
+  core_check "$round"
   if [ "$round" = 1 ]; then
     read -r n_grains n_wall n_links r_tar < <($PY "$here/lammps/h5_to_data.py" jet.h5 wall.h5 -o standard.data)
     rzone=$($PY -c "print($r_tar + 5)")
@@ -151,6 +155,21 @@ if x:
 x = ratio(d1, d2)
 if x:
     print(f"target: demrun 2 threads >= 1.8x 1 thread: {x:.2f}x ({'met' if x >= 1.8 else 'NOT met'})")
+# The cores' bound (core_check): per round, both cores' capacity and what two threads made of it
+cores = {}
+for line in open("cores.tsv"):
+    rnd, c0, c1 = line.split()
+    cores[rnd] = (float(c0), float(c1))
+if cores:
+    bound = median(1 + min(c) / max(c) for c in cores.values())
+    print(f"the cores: one thread alone took {', '.join(f'{c[0]:.2f} / {c[1]:.2f} s' for c in cores.values())} "
+          f"on core 0 / core 1 (the faster {median(max(c) / min(c) for c in cores.values()):.2f}x as fast, median)")
+    print(f"  two threads over one thread on the faster core can reach at most 1 + fast/slow = {bound:.2f}x")
+    if d2 in runs:
+        eff = [1 / (1 / c[0] + 1 / c[1]) / runs[d2][r][0] for r, c in cores.items() if r in runs[d2]]
+        if eff:
+            print(f"  two threads ran at {100 * median(eff):.0f} % of both cores' capacity, 1 / (1/t0 + 1/t1) "
+                  f"(median over rounds)")
 if d1 in runs and l1 in runs:
     m1, ml = max(v[2] for v in runs[d1].values()), max(v[2] for v in runs[l1].values())
     print(f"target: peak memory per grain no worse than LAMMPS: demrun {m1 / n:.2f} KiB, LAMMPS {ml / n:.2f} KiB "
