@@ -7,7 +7,8 @@
 # WORK (a scratch folder; jet.h5 and wall.h5 there are reused, the last run stays as traj.h5),
 # DT (--dt; default demrun's 0.02 t_c), FRAME_DT (--frame-dt, default 1), DEMRUN_FLAGS (more
 # options), TSV (also append one row per thread count, "threads wall_s grain_steps_per_s
-# peak_KiB grains", for bench/lammps_vs_demrun.sh).
+# peak_KiB grains", for bench/lammps_vs_demrun.sh), PIN1 (a core for the one-thread runs, taskset -c;
+# default none: the scheduler's choice).
 set -euo pipefail
 BIN=$(cd "${BIN:-build/bin}" && pwd)
 T_END=${T_END:-250}; REPEAT=${REPEAT:-3}; THREADS=${THREADS-"1 2"}
@@ -26,7 +27,8 @@ declare -A med
 for t in $THREADS; do
   walls=(); rates=(); mems=()
   for r in $(seq "$REPEAT"); do
-    /usr/bin/time -f "%e %M" -o time.txt "$BIN/demrun" --jet jet.h5 --wall wall.h5 --t-end "$T_END" \
+    pin=(); [ "$t" = 1 ] && [ -n "${PIN1:-}" ] && pin=(taskset -c "$PIN1")
+    /usr/bin/time -f "%e %M" -o time.txt "${pin[@]}" "$BIN/demrun" --jet jet.h5 --wall wall.h5 --t-end "$T_END" \
       --threads "$t" --progress none "${extra[@]}" -o traj.h5 2>/dev/null
     read -r wall mem < time.txt
     # grain-steps: each grain's steps until it scattered (its /scattered time), or all of them

@@ -22,7 +22,9 @@
 # THREADS ("1 2", demrun; "" runs none and keeps WORK's traj.h5 for the scene check), RANKS ("1 2",
 # LAMMPS; more than 1 needs MPI), LMP (lmp), WORK (scratch folder),
 # FRAME_DT (demrun's frames, default 25: LAMMPS writes no trajectory, so demrun writes few),
-# CORE_CHECK (1: time the one-thread run alone on each core per round, see core_check).
+# CORE_CHECK (1: time the one-thread run alone on each core per round, see core_check),
+# PIN1 (0: the core that both programs' one-thread runs are pinned to, so that each ratio against
+# LAMMPS on one core compares runs on the same core; "" leaves them to the scheduler).
 set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
 die() { echo "lammps_vs_demrun: $*" >&2; exit 1; }
@@ -33,6 +35,9 @@ WORK=$(mkdir -p "${WORK:-$(mktemp -d)}" && cd "${WORK:-.}" && pwd)
 DT=0.002
 PY=/usr/bin/python3
 T_END=$($PY -c "print($STEPS * $DT)")
+PIN1=${PIN1-0}
+if [ -n "$PIN1" ] && { [ "$(nproc)" -lt 2 ] || ! command -v taskset >/dev/null; }; then PIN1=""; fi
+pin1=(); [ -n "$PIN1" ] && pin1=(taskset -c "$PIN1")
 command -v /usr/bin/time >/dev/null || die "needs /usr/bin/time (apt-get install time)"
 
 # --- LAMMPS, installed if missing --------------------------------------------------------------------
@@ -84,7 +89,7 @@ run_lammps() {  # ROUND RANKS: one LAMMPS run, one row "round ranks wall_s grain
   # the whole process's wall time, as for demrun (LAMMPS's own "Loop time" leaves out reading
   # the data file and setting up); each rank under its own /usr/bin/time for its max RSS
   if [ "$np" = 1 ]; then
-    /usr/bin/time -f "%e" -o wall.txt /usr/bin/time -f "%M" -o mem.0 "${cmd[@]}" >/dev/null
+    /usr/bin/time -f "%e" -o wall.txt "${pin1[@]}" /usr/bin/time -f "%M" -o mem.0 "${cmd[@]}" >/dev/null
   else
     OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMPI_MCA_rmaps_base_oversubscribe=1 \
       /usr/bin/time -f "%e" -o wall.txt \
@@ -106,7 +111,7 @@ PY
 for round in $(seq "$REPEAT"); do
   echo "== round $round of $REPEAT: demrun (bench/demrun_standard.sh, --dt $DT, $STEPS steps), then LAMMPS =="
   : > "$WORK/round.tsv"
-  WORK=$WORK BIN=$BIN T_END=$T_END DT=$DT REPEAT=1 THREADS=$THREADS FRAME_DT=$FRAME_DT \
+  WORK=$WORK BIN=$BIN T_END=$T_END DT=$DT REPEAT=1 THREADS=$THREADS FRAME_DT=$FRAME_DT PIN1=$PIN1 \
     TSV=$WORK/round.tsv bash "$here/demrun_standard.sh"
   sed "s/^/$round\t/" "$WORK/round.tsv" >> "$WORK/demrun.tsv"
   cd "$WORK"
@@ -125,6 +130,7 @@ done
 # --- the table ----------------------------------------------------------------------------------------
 echo
 echo "standard scene, $STEPS steps (dt = $DT, t_end = $T_END), $n_grains grains; $(nproc) cores, $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | xargs); medians of $REPEAT rounds"
+[ -z "$PIN1" ] || echo "(one thread and one rank both pinned to core $PIN1)"
 $PY - "$n_grains" <<'PY'
 import sys
 from statistics import median
