@@ -354,7 +354,6 @@ class Engine final : public ForceEngine {
     // Per range, the other ranges whose pair passes its gather reads (the slots of its gathered
     // particles' reverse pairs): it waits for those only, not for every range.
     std::vector<std::vector<int>> gather_waits;
-    std::vector<char> gathers_wall;  // per range: it gathers wall particles (which read the links)
     std::int64_t n_gathered = 0;
   };
   void update_split(const System& sys, int chunks) {
@@ -425,13 +424,11 @@ class Engine final : public ForceEngine {
       for (int r = 0; r <= chunks; ++r)
         if (needed[r] > 0) sp.waits[c].push_back({r, needed[r]});
     }
-    sp.gathers_wall.assign(chunks, 0);
-    for (auto m = sys.moving_grains; m < sys.moving.size(); ++m) {  // the wall
+    for (auto m = sys.moving_grains; m < sys.moving.size(); ++m) {  // the wall (after the grains)
       const auto p = sys.moving[m];
       const int c = L.rstart[p] < L.rstart[p + 1] ? chunk_of_slot(L.rslot[L.rstart[p + 1] - 1])
                                                   : static_cast<int>((m - sys.moving_grains) % chunks);
       sp.gathered[c].push_back(p);
-      sp.gathers_wall[c] = 1;
     }
     sp.gather_waits.assign(chunks, {});
     std::vector<char> reads(chunks);
@@ -491,7 +488,6 @@ class Engine final : public ForceEngine {
     Flag* ready = ready_.data();
     Flag* paired = paired_.data();
     Flag& linked = linked_;
-    const char* gathers_wall = split_.gathers_wall.data();
     const std::vector<int>* gather_waits = split_.gather_waits.data();
     const std::int64_t pass = work ? ++passes_ : 0, call = ++calls_;
     std::int64_t contacts = 0;
@@ -578,12 +574,13 @@ class Engine final : public ForceEngine {
       // The gather, no barrier before it: each range waits for the pair passes it reads
       // (Split::gather_waits), which every thread runs before any gather of its own. A barrier
       // made each thread wait for the slower one twice a step, before and after the gather
-      // (~25e3 cycles a step in all, 8 % of it, on the standard scene). Every touching slot of
-      // those passes holds its force then (the others hold nothing meaningful: skipped, which is
-      // bitwise the same as adding the zeros they stand for).
+      // (~30e3 cycles a step in all, over 10 % of the region, on the standard scene). Every
+      // touching slot of those passes holds its force then (the others hold nothing meaningful:
+      // skipped, which is bitwise the same as adding the zeros they stand for).
       for (int ch = me; ch < chunks; ch += team) {
-        // (the links, done after the wall's integration, which zeroes the storage written here)
-        if (gathers_wall[ch]) await(linked, call, 1);
+        // (a range that gathers wall particles, which come last, needs the links, done after the
+        // wall's integration, which zeroes the storage written here)
+        if (!gathered[ch].empty() && gathered[ch].back() >= ng) await(linked, call, 1);
         for (const int r : gather_waits[ch]) await(paired[r], call, 1);
         const auto t0 = Clock::now();
         for (const Eigen::Index p : gathered[ch]) {
