@@ -65,18 +65,19 @@ lmp_version=${lmp_version:-LAMMPS}
 # gives that bound: with t0 and t1 the two times, both cores together would take 1 / (1/t0 + 1/t1)
 # (the work shared in proportion to their speeds, nothing lost to sharing it), which bounds the
 # speed-up of two threads over one thread on the faster core by 1 + fast/slow. CORE_CHECK=0
-# skips it (it adds two one-thread runs to each round).
+# skips it (it adds two one-thread runs to each round; the last of them leaves WORK's traj.h5,
+# the same scene on one thread, for the scene check).
 core_check() {  # ROUND: one row "round core0_s core1_s" in cores.tsv
   [ "${CORE_CHECK:-1}" = 1 ] && [ "$(nproc)" -ge 2 ] && command -v taskset >/dev/null || return 0
-  local c
-  for c in 0 1; do
-    taskset -c "$c" /usr/bin/time -f "%e" -o "core$c.txt" "$BIN/demrun" --jet jet.h5 --wall wall.h5 --t-end "$T_END" \
-      --threads 1 --frame-dt "$FRAME_DT" --dt "$DT" --progress none -o "core$c.h5" >/dev/null 2>&1 ||
-      die "the one-thread run on core $c failed"
+  local c t=()
+  for c in 0 1; do  # (the very job of the one-thread row: bench/demrun_standard.sh, pinned)
+    : > "core$c.tsv"
+    WORK=$WORK BIN=$BIN T_END=$T_END DT=$DT REPEAT=1 THREADS=1 FRAME_DT=$FRAME_DT PIN1=$c \
+      TSV=$WORK/core$c.tsv bash "$here/demrun_standard.sh" >/dev/null || die "the one-thread run on core $c failed"
+    t+=("$(cut -f2 "core$c.tsv")")
   done
-  printf "%s\t%s\t%s\n" "$1" "$(cat core0.txt)" "$(cat core1.txt)" >> cores.tsv
-  echo "cores (the one-thread run alone on each): core 0 $(cat core0.txt) s, core 1 $(cat core1.txt) s"
-  rm -f core0.h5 core1.h5
+  printf "%s\t%s\t%s\n" "$1" "${t[0]}" "${t[1]}" >> cores.tsv
+  echo "cores (the one-thread run alone on each): core 0 ${t[0]} s, core 1 ${t[1]} s"
 }
 
 # --- the rounds: demrun (bench/demrun_standard.sh, which also makes jet.h5 and wall.h5 in WORK),
