@@ -68,7 +68,7 @@ class Engine final : public ForceEngine {
     const bool current = split_.version == s.list_version && split_.chunks == threads;
     if (!current) equal_cuts_ = equal_rows(n_rows, threads);
     const std::int64_t* cuts = current ? split_.rows.data() : equal_cuts_.data();
-    double* busy = current ? split_.busy.data() : nullptr;
+    Busy* busy = current ? split_.busy.data() : nullptr;
     using Clock = std::chrono::steady_clock;
 #pragma omp parallel
     {
@@ -77,7 +77,7 @@ class Engine final : public ForceEngine {
         const auto t0 = Clock::now();
         work.integrate(cuts[ch], cuts[ch + 1], me);
         if (ch == 0) work.integrate(n_rows, n_moving, me);  // the wall
-        if (busy) busy[ch] += std::chrono::duration<double>(Clock::now() - t0).count();
+        if (busy) busy[ch].seconds += std::chrono::duration<double>(Clock::now() - t0).count();
       }
       work.dormant(me, team);
     }
@@ -320,11 +320,12 @@ class Engine final : public ForceEngine {
   //    keep their own sum in a.
   // 2. Gather, over those others only, each range's as soon as the pair passes it reads are done:
   //    each sums the pairs where it is the partner, with the opposite force, in slot order, and
-  //    adds its own sum; a wall particle then its tether and links (computed by range 0's thread
-  //    before its rows), as wall_serial does.
+  //    adds its own sum; a wall particle then its tether and links (computed by the first
+  //    thread done with its pair passes, on the wall's new state), as wall_serial does.
   // Either way the result is bitwise the one-thread result, and Newton's third law holds exactly,
   // wherever the ranges are cut. They are cut anew with each pair list, for equal time: each
-  // range's work is timed, and the next cuts are placed by those times (dem/balance.hpp).
+  // range's work is timed (the links, done by whichever thread is free first, are not counted),
+  // and the next cuts are placed by those times (dem/balance.hpp).
   //
   // With a StepWork (step_and_compute), each thread first integrates the particles of its own
   // ranges (range 0 the wall first), in ascending order, telling how far it has come, and goes
@@ -332,6 +333,11 @@ class Engine final : public ForceEngine {
   // or wall particles: before its distances are tested, a range waits only for the particles
   // of other ranges that its rows reach (Split::waits), the first grains above the cut, which
   // their thread integrates first, and the wall.
+  // Seconds spent on a range, in a cache line of its own: each thread adds to its ranges' times
+  // several times a step, and a line shared by both would move between the cores each time.
+  struct alignas(64) Busy {
+    double seconds = 0;
+  };
   struct Wait {
     int range;          // the range whose integration it waits for (chunks: the wall)
     std::int64_t need;  // how many of its entries must be integrated (the wall: 1, all)
@@ -341,7 +347,7 @@ class Engine final : public ForceEngine {
     int chunks = 0;
     std::vector<std::int64_t> rows;      // range c: entries rows[c] .. rows[c+1] of System::moving
     std::vector<std::int32_t> first;     // range c: the grains with indices in [first[c], first[c+1])
-    std::vector<double> busy;            // seconds spent on each range since the split
+    std::vector<Busy> busy;              // time spent on each range since the split
     std::vector<std::vector<Wait>> waits;  // per range: the most it needs of each other one
     std::vector<std::int64_t> first_need;  // per range: the most the others need of it
     std::vector<std::int32_t> slots;       // range c: slots slots[c] .. slots[c+1] (its rows')
@@ -366,7 +372,7 @@ class Engine final : public ForceEngine {
     if (sp.chunks == chunks && sp.version >= 0) {
       std::vector<double> density(chunks);
       for (int c = 0; c < chunks; ++c)
-        density[c] = sp.busy[c] / static_cast<double>(std::max<std::int64_t>(sp.rows[c + 1] - sp.rows[c], 1));
+        density[c] = sp.busy[c].seconds / static_cast<double>(std::max<std::int64_t>(sp.rows[c + 1] - sp.rows[c], 1));
       sp.rows = balance_rows(grains, sp.first, density, std::max<std::int64_t>(64, n_rows / (8 * chunks)));
     } else {
       sp.rows = equal_rows(n_rows, chunks);
@@ -376,7 +382,7 @@ class Engine final : public ForceEngine {
     sp.first.resize(chunks + 1);
     for (int c = 0; c <= chunks; ++c)
       sp.first[c] = c == 0 ? 0 : sp.rows[c] < n_rows ? grains[sp.rows[c]] : static_cast<std::int32_t>(ng);
-    sp.busy.assign(chunks, 0.0);
+    sp.busy.assign(chunks, Busy{});
     std::vector<std::int32_t>& first_slot = sp.slots;  // rows ascend, so each range's slots are contiguous
     first_slot.resize(chunks + 1);
     for (int c = 0; c <= chunks; ++c)
@@ -476,7 +482,7 @@ class Engine final : public ForceEngine {
     const char* direct_of = split_.direct.data();
     const std::int64_t* rows = split_.rows.data();
     const int chunks = split_.chunks;
-    double* busy = split_.busy.data();
+    Busy* busy = split_.busy.data();
     const std::vector<Wait>* waits = split_.waits.data();
     const std::int64_t* first_need = split_.first_need.data();
     const std::int32_t* slots = split_.slots.data();
@@ -488,6 +494,8 @@ class Engine final : public ForceEngine {
     Flag* ready = ready_.data();
     Flag* paired = paired_.data();
     Flag& linked = linked_;
+    std::atomic<bool>& links_taken = links_taken_;
+    links_taken.store(false, std::memory_order_relaxed);  // (the region's start orders it before)
     const std::vector<int>* gather_waits = split_.gather_waits.data();
     const std::int64_t pass = work ? ++passes_ : 0, call = ++calls_;
     std::int64_t contacts = 0;
@@ -520,14 +528,8 @@ class Engine final : public ForceEngine {
             work->integrate(m_first, rows[ch + 1], me);
             report(ready[ch], pass, rows[ch + 1] - rows[ch]);
           }
-          busy[ch] += std::chrono::duration<double>(Clock::now() - t0).count();
+          busy[ch].seconds += std::chrono::duration<double>(Clock::now() - t0).count();
         }
-      }
-      if (me == 0) {  // the links (on the wall's new state: range 0, integrated by this thread)
-        const auto t0 = Clock::now();
-        for (std::int64_t k = 0; k < n_links; ++k) link_force(sys, k);
-        report(linked, call, 1);
-        busy[0] += std::chrono::duration<double>(Clock::now() - t0).count();
       }
       ContactForce<V> c;
       for (int ch = me; ch < chunks; ch += team) {
@@ -568,9 +570,18 @@ class Engine final : public ForceEngine {
           }
         }
         report(paired[ch], call, 1);
-        busy[ch] += std::chrono::duration<double>(Clock::now() - t0).count();
+        busy[ch].seconds += std::chrono::duration<double>(Clock::now() - t0).count();
       }
       if (work) work->dormant(me, team);
+      // The links, on the wall's new state, by the first thread done with its pair passes: the
+      // other one is then still in its pass, which a gather may need. (Done before the thread's
+      // pass by range 0's thread, which integrates the wall, the links made the other thread's
+      // gather wait for range 0's pass, ~10e3 cycles a step, on the standard scene.)
+      if (!links_taken.exchange(true, std::memory_order_relaxed)) {
+        if (work) await(ready[chunks], pass, 1);
+        for (std::int64_t k = 0; k < n_links; ++k) link_force(sys, k);
+        report(linked, call, 1);
+      }
       // The gather, no barrier before it: each range waits for the pair passes it reads
       // (Split::gather_waits), which every thread runs before any gather of its own. A barrier
       // made each thread wait for the slower one twice a step, before and after the gather
@@ -600,7 +611,7 @@ class Engine final : public ForceEngine {
             put(s.a, p, get(s.a, p) + wall_force(sys, p - ng) / kMass);
           }
         }
-        busy[ch] += std::chrono::duration<double>(Clock::now() - t0).count();
+        busy[ch].seconds += std::chrono::duration<double>(Clock::now() - t0).count();
       }
     }
     sys.target_force.setZero();
@@ -648,6 +659,7 @@ class Engine final : public ForceEngine {
   std::vector<std::int64_t> equal_cuts_;  // integrate()'s ranges when the split is not current
   std::vector<Flag> paired_;      // per range: its pair pass is done (pairs_parallel)
   Flag linked_;                   // the links are done (pairs_parallel)
+  alignas(64) std::atomic<bool> links_taken_{false};  // pairs_parallel: a thread has taken the links
   std::int64_t passes_ = 0;       // step_and_compute calls so far
   std::int64_t calls_ = 0;        // pairs_parallel calls so far
   std::vector<std::int32_t> row_of_;  // the row of each slot (for list rows_version_)
