@@ -66,8 +66,11 @@ lmp_version=${lmp_version:-LAMMPS}
 # (the work shared in proportion to their speeds, nothing lost to sharing it), which bounds the
 # speed-up of two threads over one thread on the faster core by 1 + fast/slow. CORE_CHECK=0
 # skips it (it adds two one-thread runs to each round; the last of them leaves WORK's traj.h5,
-# the same scene on one thread, for the scene check).
-core_check() {  # ROUND: one row "round core0_s core1_s" in cores.tsv
+# the same scene on one thread, for the scene check). It also times what handing work between
+# the cores costs (bench/fork_join.cpp: an empty OpenMP region, a flag's round trip), which on
+# this machine changes from hour to hour with where the two cores lie, and two threads pay it
+# in every step.
+core_check() {  # ROUND: one row "round core0_s core1_s region_cycles round_trip_cycles" in cores.tsv
   [ "${CORE_CHECK:-1}" = 1 ] && [ "$(nproc)" -ge 2 ] && command -v taskset >/dev/null || return 0
   local c t=()
   for c in 0 1; do  # (the very job of the one-thread row: bench/demrun_standard.sh, pinned)
@@ -76,8 +79,14 @@ core_check() {  # ROUND: one row "round core0_s core1_s" in cores.tsv
       TSV=$WORK/core$c.tsv bash "$here/demrun_standard.sh" >/dev/null || die "the one-thread run on core $c failed"
     t+=("$(cut -f2 "core$c.tsv")")
   done
-  printf "%s\t%s\t%s\n" "$1" "${t[0]}" "${t[1]}" >> cores.tsv
-  echo "cores (the one-thread run alone on each): core 0 ${t[0]} s, core 1 ${t[1]} s"
+  [ -x fork_join ] || "${CXX:-g++}" -O2 -std=c++20 -fopenmp -pthread "$here/fork_join.cpp" -o fork_join \
+    || die "could not build bench/fork_join.cpp"
+  local fj region trip
+  fj=$(REPEAT=3 ./fork_join)
+  region=$(awk '/empty OpenMP/ {print $NF}' <<< "$fj"); trip=$(awk '/round trip/ {print $NF}' <<< "$fj")
+  printf "%s\t%s\t%s\t%s\t%s\n" "$1" "${t[0]}" "${t[1]}" "$region" "$trip" >> cores.tsv
+  echo "cores (the one-thread run alone on each): core 0 ${t[0]} s, core 1 ${t[1]} s;" \
+    "hand-offs: an empty OpenMP region $region TSC cycles, a flag's round trip $trip"
 }
 
 # --- the rounds: demrun (bench/demrun_standard.sh, which also makes jet.h5 and wall.h5 in WORK),
@@ -163,10 +172,11 @@ x = ratio(d1, d2)
 if x:
     print(f"target: demrun 2 threads >= 1.8x 1 thread: {x:.2f}x ({'met' if x >= 1.8 else 'NOT met'})")
 # The cores' bound (core_check): per round, both cores' capacity and what two threads made of it
-cores = {}
+cores, handoff = {}, []
 for line in open("cores.tsv"):
-    rnd, c0, c1 = line.split()
+    rnd, c0, c1, region, trip = line.split()
     cores[rnd] = (float(c0), float(c1))
+    handoff.append((float(region), float(trip)))
 if cores:
     bound = median(1 + min(c) / max(c) for c in cores.values())
     print(f"the cores: one thread alone took {', '.join(f'{c[0]:.2f} / {c[1]:.2f} s' for c in cores.values())} "
@@ -177,6 +187,8 @@ if cores:
         if eff:
             print(f"  two threads ran at {100 * median(eff):.0f} % of both cores' capacity, 1 / (1/t0 + 1/t1) "
                   f"(median over rounds)")
+    print(f"  hand-offs between the cores (bench/fork_join.cpp, TSC cycles, median over rounds): an empty "
+          f"OpenMP region {median(h[0] for h in handoff):.0f}, a flag's round trip {median(h[1] for h in handoff):.0f}")
 if d1 in runs and l1 in runs:
     m1, ml = max(v[2] for v in runs[d1].values()), max(v[2] for v in runs[l1].values())
     print(f"target: peak memory per grain no worse than LAMMPS: demrun {m1 / n:.2f} KiB, LAMMPS {ml / n:.2f} KiB "
