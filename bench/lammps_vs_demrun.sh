@@ -31,7 +31,8 @@ die() { echo "lammps_vs_demrun: $*" >&2; exit 1; }
 BIN=$(cd "${BIN:-build/bin}" 2>/dev/null && pwd) || die "no ${BIN:-build/bin} (build the tools, or set BIN)"
 STEPS=${STEPS:-125000}; REPEAT=${REPEAT:-3}; THREADS=${THREADS-"1 2"}; RANKS=${RANKS-"1 2"}
 LMP=${LMP:-lmp}; FRAME_DT=${FRAME_DT:-25}
-WORK=$(mkdir -p "${WORK:-$(mktemp -d)}" && cd "${WORK:-.}" && pwd)
+WORK=${WORK:-$(mktemp -d)}  # (a fresh folder unless given: the runs leave their files there)
+WORK=$(mkdir -p "$WORK" && cd "$WORK" && pwd)
 DT=0.002
 PY=/usr/bin/python3
 T_END=$($PY -c "print($STEPS * $DT)")
