@@ -7,5 +7,5 @@ here=$(cd "$(dirname "$0")" && pwd)
 out=$(mktemp -d)
 trap 'rm -rf "$out"' EXIT
 "${CXX:-g++}" -O2 -std=c++20 -fopenmp -pthread "$here/fork_join.cpp" -o "$out/fork_join"
-echo "$(nproc) cores, $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | xargs), TSC $(grep -m1 'cpu MHz' /proc/cpuinfo | cut -d: -f2 | xargs) MHz"
+echo "$(nproc) cores, $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | xargs), $(grep -m1 "cpu MHz" /proc/cpuinfo | cut -d: -f2 | xargs) MHz (cpuinfo)"
 "$out/fork_join"

@@ -68,7 +68,7 @@ lmp_version=${lmp_version:-LAMMPS}
 # speed-up of two threads over one thread on the faster core by 1 + fast/slow. CORE_CHECK=0
 # skips it (it adds two one-thread runs to each round; the last of them leaves WORK's traj.h5,
 # the same scene on one thread, for the scene check). It also times what handing work between
-# the cores costs (bench/fork_join.cpp: an empty OpenMP region, a flag's round trip), which on
+# the cores costs (bench/fork_join.sh: an empty OpenMP region, a flag's round trip), which on
 # this machine changes from hour to hour with where the two cores lie, and two threads pay it
 # in every step.
 core_check() {  # ROUND: one row "round core0_s core1_s region_cycles round_trip_cycles" in cores.tsv
@@ -80,10 +80,8 @@ core_check() {  # ROUND: one row "round core0_s core1_s region_cycles round_trip
       TSV=$WORK/core$c.tsv bash "$here/demrun_standard.sh" >/dev/null || die "the one-thread run on core $c failed"
     t+=("$(cut -f2 "core$c.tsv")")
   done
-  [ -x fork_join ] || "${CXX:-g++}" -O2 -std=c++20 -fopenmp -pthread "$here/fork_join.cpp" -o fork_join \
-    || die "could not build bench/fork_join.cpp"
   local fj region trip
-  fj=$(REPEAT=3 ./fork_join)
+  fj=$(REPEAT=3 bash "$here/fork_join.sh") || die "bench/fork_join.sh failed"
   region=$(awk '/empty OpenMP/ {print $NF}' <<< "$fj"); trip=$(awk '/round trip/ {print $NF}' <<< "$fj")
   printf "%s\t%s\t%s\t%s\t%s\n" "$1" "${t[0]}" "${t[1]}" "$region" "$trip" >> cores.tsv
   echo "cores (the one-thread run alone on each): core 0 ${t[0]} s, core 1 ${t[1]} s;" \
