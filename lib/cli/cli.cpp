@@ -97,6 +97,14 @@ void set_threads(int threads) {
 #endif
 }
 
+int cores() {
+#ifdef _OPENMP
+  return omp_get_num_procs();
+#else
+  return 1;
+#endif
+}
+
 int run_tool(int argc, char** argv, const ToolInfo& info,
              const std::function<void(CLI::App&)>& setup,
              const std::function<void(const io::Provenance&)>& run) {

@@ -40,5 +40,7 @@ CLI::Validator above(double lo, double hi);      // finite, lo < x <= hi
 
 // Applies --threads (OpenMP); 0 means all cores.
 void set_threads(int threads);
+// The cores this process may run on (OpenMP's count).
+int cores();
 
 }  // namespace gj::cli

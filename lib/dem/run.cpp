@@ -3,6 +3,7 @@
 #include <atomic>
 #include <cmath>
 #include <csignal>
+#include <cstdio>
 #include <filesystem>
 #include <memory>
 #include <stdexcept>
@@ -338,6 +339,13 @@ void run_demrun(const RunOptions& opt, const io::Provenance& prov) {
   if (opt.t_end) check_finite_positive(*opt.t_end, "--t-end");
   const Progress::Mode pmode = Progress::parse(opt.progress);
   cli::set_threads(opt.threads);
+  // More threads than cores: a thread waiting for another's part of a step spins on its core,
+  // and then holds it from the thread it waits for. Such a run is much slower, not faster.
+  if (const int cores = cli::cores(); opt.threads > cores)
+    std::fprintf(stderr,
+                 "%s: note: --threads %d is more than the %d cores here; the threads wait for each other by "
+                 "spinning, so this run will be slower than with --threads %d\n",
+                 prov.tool.c_str(), opt.threads, cores, cores);
 
   Setup set;
   std::optional<io::InputFile> ck_in, jet_in, wall_in;

@@ -28,6 +28,15 @@ expect 2 "excludes"            "$D" --jet jet.h5 --e 0.8 --eta-n 2 -o out.h5
 expect 1 "--mu"                "$D" --jet jet.h5 --mu -1 -o out.h5
 expect 1 "--e"                 "$D" --jet jet.h5 --e 1.5 -o out.h5
 expect 1 "--kn"                "$D" --jet jet.h5 --kn nan -o out.h5
+# More threads than cores: the run goes on, with one note that it will be slower.
+cores=$(env -u OMP_NUM_THREADS -u OMP_THREAD_LIMIT nproc)  # (as OpenMP counts them)
+over=$(( cores + 1 ))
+if "$D" --jet jet.h5 --wall wall.h5 --t-end 0.5 --threads "$over" --progress none -o over.h5 2>stderr.txt; then
+  [ "$(wc -l <stderr.txt)" = 1 ] && grep -q -- "--threads $over is more than the $cores cores" stderr.txt && [ -s over.h5 ] \
+    && ok || { bad "--threads $over: no note, or no output"; cat stderr.txt; }
+else
+  bad "--threads $over failed"; cat stderr.txt
+fi
 expect 1 "--t-end"             "$D" --jet jet.h5 --t-end 0 -o out.h5
 expect 1 "--integrator"        "$D" --jet jet.h5 --integrator euler -o out.h5
 expect 2 "--jet"               "$D" -o out.h5
