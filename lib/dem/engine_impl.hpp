@@ -18,6 +18,7 @@
 #include <cstring>
 #include <limits>
 #include <span>
+#include <thread>
 
 
 #include "core/threads.hpp"
@@ -464,8 +465,18 @@ class Engine final : public ForceEngine {
   static void report(Flag& f, std::int64_t pass, std::int64_t entries) {
     f.done.store((pass << 32) | entries, std::memory_order_release);
   }
+  // A wait spins, and after kSpins turns also yields its core at each turn: the thread waited
+  // for may then be off its core (more threads than cores, or another program running), and a
+  // wait that only spun would hold the core it needs. (Spinning only, a two-thread run beside a
+  // busy process took 10-20x as long.) The waits of a run on free cores end well before that.
+  static constexpr int kSpins = 1 << 14;
   static void await(const Flag& f, std::int64_t pass, std::int64_t need) {
-    while (f.done.load(std::memory_order_acquire) < ((pass << 32) | need)) {
+    for (int turn = 0; f.done.load(std::memory_order_acquire) < ((pass << 32) | need);) {
+      if (turn == kSpins) {
+        std::this_thread::yield();
+        continue;
+      }
+      ++turn;
 #if defined(__x86_64__) || defined(__i386__)
       __builtin_ia32_pause();
 #endif
