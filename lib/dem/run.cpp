@@ -340,7 +340,7 @@ void run_demrun(const RunOptions& opt, const io::Provenance& prov) {
   const Progress::Mode pmode = Progress::parse(opt.progress);
   cli::set_threads(opt.threads);
   // More threads than cores: a thread waiting for another's part of a step spins on its core,
-  // and then holds it from the thread it waits for. Such a run is much slower, not faster.
+  // and then holds it from the thread it waits for, so such a run is slower, not faster.
   if (const int cores = cli::cores(); opt.threads > cores)
     std::fprintf(stderr,
                  "%s: note: --threads %d is more than the %d cores here; the threads wait for each other by "
