@@ -467,8 +467,9 @@ class Engine final : public ForceEngine {
   }
   // A wait spins, and after kSpins turns also yields its core at each turn: the thread waited
   // for may then be off its core (more threads than cores, or another program running), and a
-  // wait that only spun would hold the core it needs. (Spinning only, a two-thread run beside a
-  // busy process took 10-20x as long.) The waits of a run on free cores end well before that.
+  // wait that only spun would hold the core it needs. (With a busy process on the other core,
+  // two threads took 2.4-2.5 s from t = 100 to 105 of the standard scene spinning only, 2.0-2.2 s
+  // so.) The waits of a run on free cores end well before that.
   static constexpr int kSpins = 1 << 14;
   static void await(const Flag& f, std::int64_t pass, std::int64_t need) {
     for (int turn = 0; f.done.load(std::memory_order_acquire) < ((pass << 32) | need);) {
