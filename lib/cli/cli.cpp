@@ -89,19 +89,19 @@ CLI::Option* add_threads(CLI::App& app, int& threads) {
       ->capture_default_str();
 }
 
-void set_threads(int threads) {
-#ifdef _OPENMP
-  omp_set_num_threads(threads > 0 ? threads : omp_get_num_procs());
-#else
-  (void)threads;
-#endif
-}
-
 int cores() {
 #ifdef _OPENMP
   return omp_get_num_procs();
 #else
   return 1;
+#endif
+}
+
+void set_threads(int threads) {
+#ifdef _OPENMP
+  omp_set_num_threads(threads > 0 ? threads : cores());
+#else
+  (void)threads;
 #endif
 }
 

@@ -458,7 +458,7 @@ class Engine final : public ForceEngine {
   // How far the integration of a range (or the wall) has come in this step_and_compute call:
   // (call number << 32) | entries done. It only grows, from call to call and within one. (The
   // same for a range's pair pass, paired_, and the links, linked_: (pairs_parallel call << 32) | 1
-  // once done.)
+  // once done; links_taken_ holds the call number itself.)
   struct alignas(64) Flag {
     std::atomic<std::int64_t> done{0};
   };
@@ -506,8 +506,7 @@ class Engine final : public ForceEngine {
     Flag* ready = ready_.data();
     Flag* paired = paired_.data();
     Flag& linked = linked_;
-    std::atomic<bool>& links_taken = links_taken_;
-    links_taken.store(false, std::memory_order_relaxed);  // (the region's start orders it before)
+    Flag& links_taken = links_taken_;
     const std::vector<int>* gather_waits = split_.gather_waits.data();
     const std::int64_t pass = work ? ++passes_ : 0, call = ++calls_;
     std::int64_t contacts = 0;
@@ -588,8 +587,9 @@ class Engine final : public ForceEngine {
       // The links, on the wall's new state, by the first thread done with its pair passes: the
       // other one is then still in its pass, which a gather may need. (Done before the thread's
       // pass by range 0's thread, which integrates the wall, the links made the other thread's
-      // gather wait for range 0's pass, ~10e3 cycles a step, on the standard scene.)
-      if (!links_taken.exchange(true, std::memory_order_relaxed)) {
+      // gather wait for range 0's pass, 5-10e3 cycles a step, on the standard scene.) The first
+      // to take them in this call finds a number from an earlier call there.
+      if (links_taken.done.exchange(call, std::memory_order_relaxed) < call) {
         if (work) await(ready[chunks], pass, 1);
         for (std::int64_t k = 0; k < n_links; ++k) link_force(sys, k);
         report(linked, call, 1);
@@ -671,7 +671,7 @@ class Engine final : public ForceEngine {
   std::vector<std::int64_t> equal_cuts_;  // integrate()'s ranges when the split is not current
   std::vector<Flag> paired_;      // per range: its pair pass is done (pairs_parallel)
   Flag linked_;                   // the links are done (pairs_parallel)
-  alignas(64) std::atomic<bool> links_taken_{false};  // pairs_parallel: a thread has taken the links
+  Flag links_taken_;              // pairs_parallel: the last call whose links a thread has taken
   std::int64_t passes_ = 0;       // step_and_compute calls so far
   std::int64_t calls_ = 0;        // pairs_parallel calls so far
   std::vector<std::int32_t> row_of_;  // the row of each slot (for list rows_version_)
