@@ -23,7 +23,7 @@ find_path(CLI11_INCLUDE CLI/CLI.hpp REQUIRED)
 
 add_compile_options(-Wall -Wextra -Wpedantic -Wshadow)
 # -mavx2: the same IEEE operations as SSE2, in three-operand VEX encoding (fewer register copies:
-# the force pass and the integration take ~0.92x the time here, README "Performance"), and the
+# the force pass and the integration take ~0.92x the time here, docs/PERFORMANCE.md), and the
 # contact loop's 3-vectors in one register each (dem/vec4.hpp, which needs AVX2's permutes); no
 # FMA, so results are bitwise those of the plain x86-64 build. Only where the build machine runs
 # AVX2 (the binaries then need it); -ffp-contract=off says so, should a later flag bring FMA in.

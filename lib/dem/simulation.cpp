@@ -197,7 +197,7 @@ void Simulation::wake(double h_front) {
   // wake_tol): the dormant crystal has run into them, and the grains woken now overlap those
   // awake before. Released, the overlap would send a pulse of about overlap x sqrt(2 k_n / m)
   // up the crystal (0.07 u0 for the 2e-3 d seen in the standard scene), which woke the next
-  // ~20 d at once and left the crystal far looser than computed (README, "Performance"). So
+  // ~20 d at once and left the crystal far looser than computed (docs/PERFORMANCE.md). So
   // the woken and the dormant grains move back along the jet, rigidly, by the least distance
   // that brings every such overlap down to what the tolerance allows, wake_overlap(): released,
   // that gives a pair a relative velocity of at most wake_tol |u0|. (The move stands for the
