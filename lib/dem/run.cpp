@@ -339,12 +339,14 @@ void run_demrun(const RunOptions& opt, const io::Provenance& prov) {
   if (opt.t_end) check_finite_positive(*opt.t_end, "--t-end");
   const Progress::Mode pmode = Progress::parse(opt.progress);
   cli::set_threads(opt.threads);
-  // More threads than cores: a thread waiting for another's part of a step spins on its core,
-  // and then holds it from the thread it waits for, so such a run is slower, not faster.
+  // More threads than cores: a thread waiting for another's part of a step spins on its core
+  // (for 16,384 turns before it yields it at each turn: Engine::await), holding it from the
+  // thread it waits for, so such a run is slower, not faster (t = 100 to 103 of the standard
+  // scene: 0.84-0.94 s on three threads against 0.46-0.49 s on two, on 2 cores).
   if (const int cores = cli::cores(); opt.threads > cores)
     std::fprintf(stderr,
-                 "%s: note: --threads %d is more than the %d cores here; the threads wait for each other by "
-                 "spinning, so this run will be slower than with --threads %d\n",
+                 "%s: note: --threads %d is more than the %d cores here; the threads wait for each other "
+                 "(spinning before they yield), so this run will be slower than with --threads %d\n",
                  prov.tool.c_str(), opt.threads, cores, cores);
 
   Setup set;
