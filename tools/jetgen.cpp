@@ -1,5 +1,6 @@
 // jetgen: build the incoming fcc jet with vacancies (MODEL.md, Scene) and write it as H5MD.
 #include "cli/cli.hpp"
+#include "io/atomic.hpp"
 #include "scene/jet.hpp"
 
 int main(int argc, char** argv) {
@@ -43,6 +44,7 @@ int main(int argc, char** argv) {
     if (o_area->count()) spec.area = area;
     if (o_length->count()) spec.length = length;
     if (o_count->count()) spec.count = count;
+    gj::io::check_paths({}, {{"-o", output}});
     gj::scene::run_jetgen(spec, output, prov);
   };
   return gj::cli::run_tool(argc, argv, info, setup, run);

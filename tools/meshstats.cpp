@@ -2,6 +2,8 @@
 // is measured"), pooled over a time window and seeds, with standard errors over seeds.
 #include "analysis/meshstats.hpp"
 #include "cli/cli.hpp"
+#include "io/atomic.hpp"
+#include "io/tsv.hpp"
 
 int main(int argc, char** argv) {
   gj::analysis::MeshStatsSpec spec;
@@ -51,6 +53,8 @@ int main(int argc, char** argv) {
     if (o_dz->count()) spec.dz = dz;
     if (o_rtar->count()) spec.r_tar = r_tar;
     if (o_tsv->count()) spec.tsv = tsv;
+    gj::io::check_paths(gj::io::named("trajectory", spec.inputs),
+                        {{"-o", output}, {o_tsv->count() ? "--tsv" : "the TSV beside -o", spec.tsv.value_or(gj::io::tsv_beside(output))}});
     gj::analysis::run_meshstats(spec, output, prov);
   };
   return gj::cli::run_tool(argc, argv, info, setup, run);

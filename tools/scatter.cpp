@@ -4,6 +4,8 @@
 // the grain's velocity from the y axis. Standard errors are over seeds (0 with one seed).
 #include "analysis/scatter.hpp"
 #include "cli/cli.hpp"
+#include "io/atomic.hpp"
+#include "io/tsv.hpp"
 
 int main(int argc, char** argv) {
   gj::analysis::ScatterSpec spec;
@@ -36,6 +38,8 @@ int main(int argc, char** argv) {
   auto run = [&](const gj::io::Provenance& prov) {
     if (o_tmin->count()) spec.tmin = tmin;
     if (o_tmax->count()) spec.tmax = tmax;
+    gj::io::check_paths(gj::io::named("trajectory", spec.inputs),
+                        {{"-o", output}, {"the TSV beside -o", gj::io::tsv_beside(output)}});
     gj::analysis::run_scatter(spec, output, prov);
   };
   return gj::cli::run_tool(argc, argv, info, setup, run);

@@ -1,5 +1,6 @@
 // wallgen: build the bumpy target, a tethered triangular layer of wall particles (MODEL.md).
 #include "cli/cli.hpp"
+#include "io/atomic.hpp"
 #include "scene/wall.hpp"
 
 int main(int argc, char** argv) {
@@ -21,6 +22,9 @@ int main(int argc, char** argv) {
     gj::cli::add_seed(app, spec.seed, "the jitter");
     gj::cli::add_output(app, output);
   };
-  auto run = [&](const gj::io::Provenance& prov) { gj::scene::run_wallgen(spec, output, prov); };
+  auto run = [&](const gj::io::Provenance& prov) {
+    gj::io::check_paths({}, {{"-o", output}});
+    gj::scene::run_wallgen(spec, output, prov);
+  };
   return gj::cli::run_tool(argc, argv, info, setup, run);
 }
