@@ -53,6 +53,15 @@ add_test(NAME "cli: faults" COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/faults.
          ${CMAKE_BINARY_DIR}/bin ${CMAKE_BINARY_DIR}/cli-faults ${GRANJET_PYTHON})
 set_tests_properties("cli: faults" PROPERTIES LABELS cli)
 
+# Outputs that name an input or each other, missing folders, what a run would silently ignore.
+add_test(NAME "cli: outputs" COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/outputs.sh
+         ${CMAKE_BINARY_DIR}/bin ${CMAKE_BINARY_DIR}/cli-outputs ${GRANJET_PYTHON})
+set_tests_properties("cli: outputs" PROPERTIES LABELS cli)
+# A real full disk under the checkpoint alone (tmpfs; needs root, else counted as skipped).
+add_test(NAME "cli: full disk" COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/fulldisk.sh
+         ${CMAKE_BINARY_DIR}/bin ${CMAKE_BINARY_DIR}/cli-fulldisk ${GRANJET_PYTHON})
+set_tests_properties("cli: full disk" PROPERTIES LABELS cli SKIP_RETURN_CODE 77)
+
 # Seeded mutation fuzzing of every reader (tests/fuzz/fuzz_readers.py): exit 0 or 1 only, one
 # line on failure, no output left behind (-DGRANJET_FUZZ_MUTANTS=N for more or fewer mutants).
 set(GRANJET_FUZZ_MUTANTS 300 CACHE STRING "mutants of the fuzz test")

@@ -1,6 +1,16 @@
 // demrun: the DEM run (MODEL.md: contact law, tethered wall, AB2), jet + wall -> trajectory.
+#include <set>
+
 #include "cli/cli.hpp"
+#include "core/error.hpp"
+#include "io/atomic.hpp"
 #include "dem/run.hpp"
+
+namespace {
+// The options a resumed run accepts: where it writes, how far it goes, how it reports.
+const std::set<std::string> kResumable = {"--resume", "--t-end", "--checkpoint", "--checkpoint-dt", "-o",
+                                          "--output", "--progress", "--threads", "--config", "--help", "--version"};
+}  // namespace
 
 int main(int argc, char** argv) {
   gj::dem::RunOptions o;
@@ -18,7 +28,9 @@ int main(int argc, char** argv) {
       "that leave the interaction zone (R_tar + --margin-r from the axis, or below -margin-z) "
       "are recorded in /scattered and leave the run. Units: d, m, u0; defaults of MODEL.md.",
       "demrun --jet jet.h5 --wall wall.h5 --t-end 100 --virial -o traj.h5"};
+  CLI::App* app_ = nullptr;
   auto setup = [&](CLI::App& app) {
+    app_ = &app;
     using namespace gj::cli;
     app.add_option("--jet", o.jet, "grains: any H5MD file with /particles/grains (jetgen's output)");
     app.add_option("--wall", o.wall, "the target (wallgen's output); none: no wall code runs");
@@ -60,11 +72,19 @@ int main(int argc, char** argv) {
     app.add_option("--checkpoint", o.checkpoint, "write the complete state here at the end, on SIGINT/SIGTERM and every --checkpoint-dt");
     o_ck_dt = app.add_option("--checkpoint-dt", ck_dt, "time between checkpoints [d/u0]")->check(positive());
     app.add_option("--resume", o.resume, "continue a run from its checkpoint (scene and parameters come from it)");
-    app.add_option("--progress", o.progress, "auto (bar on a terminal, log lines otherwise), bar, log or none")
+    app.add_option("--progress", o.progress, "auto (a bar on a terminal, log lines otherwise), bar, log, or none (nothing but "
+                   "notes, warnings and errors); all but none end with a one-line summary")
         ->check(CLI::IsMember({"auto", "bar", "log", "none"}))->capture_default_str();
     add_threads(app, o.threads);
   };
   auto run = [&](const gj::io::Provenance& prov) {
+    // A resumed run takes its scene and parameters from the checkpoint: any other option would
+    // be recorded in the command line and silently ignored.
+    if (!o.resume.empty())
+      for (const CLI::Option* opt : app_->get_options())
+        if (opt->count() && !kResumable.count(opt->get_name()))
+          throw gj::UsageError(opt->get_name() + " cannot change on --resume (the run goes on with its "
+                               "checkpoint's scene and parameters)");
     if (o_e->count()) o.params.e = e;
     if (o_eta_n->count()) o.params.eta_n = eta_n;
     if (o_kt->count()) o.params.kt = kt;
@@ -76,6 +96,9 @@ int main(int argc, char** argv) {
     if (o_zone->count()) o.zone_radius = zone;
     if (o_gravity->count()) o.params.gravity = Eigen::Vector3d(gravity[0], gravity[1], gravity[2]);
     o.params.integrator = gj::dem::parse_integrator(integrator);
+    // Before any work: a --checkpoint over the --resume file it continues is the usual resume.
+    gj::io::check_paths({{"--jet", o.jet}, {"--wall", o.wall}, {"--resume", o.resume}},
+                        {{"-o", o.output}, {"--checkpoint", o.checkpoint}}, {{"--checkpoint", "--resume"}});
     gj::dem::run_demrun(o, prov);
   };
   return gj::cli::run_tool(argc, argv, info, setup, run);

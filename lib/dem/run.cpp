@@ -1,17 +1,25 @@
 #include "dem/run.hpp"
 
+#include <fcntl.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
 #include <atomic>
+#include <cerrno>
 #include <cmath>
 #include <csignal>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <memory>
 #include <stdexcept>
+#include <unordered_map>
 
 #include "cli/cli.hpp"
 #include "core/error.hpp"
 #include "dem/progress.hpp"
 #include "dem/simulation.hpp"
+#include "io/atomic.hpp"
 #include "io/background.hpp"
 #include "scene/wall.hpp"
 
@@ -216,6 +224,51 @@ void check_state(const Eigen::Matrix3Xd& m, const std::string& what, double limi
       fail("{}: particle {} has a non-finite value or one beyond {:g} ({} {} {})", what, i, limit, m(0, i), m(1, i), m(2, i));
 }
 
+// Refuses a scene whose grains start overlapping one another, or a wall particle, by more than
+// `limit` (the run's overlap guard; two grains at one place overlap by d and have no contact
+// normal at all). A hashed grid of d-wide cells: each pair closer than d shares or neighbours a cell.
+void check_start_overlaps(const Eigen::Matrix3Xd& grains, const Eigen::Matrix3Xd& wall, double limit,
+                          const std::string& jet, const std::string& wall_file) {
+  const Eigen::Index ng = grains.cols(), n = ng + wall.cols();
+  auto at = [&](Eigen::Index i) -> Eigen::Vector3d { return i < ng ? grains.col(i) : wall.col(i - ng); };
+  constexpr std::int64_t kOffset = std::int64_t{1} << 20, kBits = 21;  // |x| <= 1e6 (check_state)
+  auto key = [&](std::int64_t cx, std::int64_t cy, std::int64_t cz) {
+    return ((cx + kOffset) << (2 * kBits)) | ((cy + kOffset) << kBits) | (cz + kOffset);
+  };
+  auto cell = [&](const Eigen::Vector3d& x, int k) { return static_cast<std::int64_t>(std::floor(x[k])); };
+  std::unordered_map<std::int64_t, Eigen::Index> head;
+  std::vector<Eigen::Index> next(static_cast<std::size_t>(n), -1);
+  head.reserve(static_cast<std::size_t>(n));
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const Eigen::Vector3d x = at(i);
+    auto [it, fresh] = head.try_emplace(key(cell(x, 0), cell(x, 1), cell(x, 2)), i);
+    if (!fresh) {
+      next[static_cast<std::size_t>(i)] = it->second;
+      it->second = i;
+    }
+  }
+  for (Eigen::Index i = 0; i < ng; ++i) {
+    const Eigen::Vector3d x = at(i);
+    const std::int64_t c[3] = {cell(x, 0), cell(x, 1), cell(x, 2)};
+    for (int dx = -1; dx <= 1; ++dx)
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dz = -1; dz <= 1; ++dz) {
+          const auto it = head.find(key(c[0] + dx, c[1] + dy, c[2] + dz));
+          if (it == head.end()) continue;
+          for (Eigen::Index j = it->second; j >= 0; j = next[static_cast<std::size_t>(j)]) {
+            if (j < ng && j <= i) continue;  // each grain pair once
+            const double overlap = kDiameter - (at(j) - x).norm();
+            if (overlap <= limit) continue;
+            if (j < ng)
+              fail("{}: grains {} and {} overlap by {:.4g} d{}, above the overlap limit {:g} d", jet, i, j, overlap,
+                   overlap >= kDiameter ? " (at the same position)" : "", limit);
+            fail("{}: grain {} overlaps wall particle {} of {} by {:.4g} d, above the overlap limit {:g} d", jet, i,
+                 j - ng, wall_file, overlap, limit);
+          }
+        }
+  }
+}
+
 Eigen::Matrix3Xd read_matrix(const io::InputFile& in, const std::string& name, Eigen::Index n) {
   h5::Dims dims;
   const auto v = h5::read_dataset<double>(in.root(), "checkpoint/" + name, &dims);
@@ -271,6 +324,73 @@ void write_checkpoint(const std::string& path, const io::OutputFile& traj, const
   p.set("wake_t_cut", wake.t_cut);
   h5::write_attrs(g, p);
   ck.commit();
+}
+
+constexpr double kMaxSteps = 1e10;  // weeks of the standard scene on one core
+constexpr double kLongSteps = 1e8;  // hours of the standard scene on one core
+
+// HDF5 1.10 can crash inside H5Ocopy when a write fails (a full disk: a double free, then
+// segfaults), so the checkpoint is written by a child process, a copy of this one: such a crash
+// costs that checkpoint, never the run. Throws InputError when no checkpoint was written.
+void write_checkpoint_apart(const std::string& path, const io::OutputFile& traj, const Simulation& sim,
+                            const io::Provenance& prov) {
+  int pipe_fds[2];
+  if (::pipe(pipe_fds) != 0) fail("{}: cannot write the checkpoint: {}", path, std::strerror(errno));
+  std::fflush(nullptr);
+  const pid_t pid = ::fork();
+  if (pid < 0) {
+    const int err = errno;
+    ::close(pipe_fds[0]);
+    ::close(pipe_fds[1]);
+    fail("{}: cannot start the checkpoint writer: {}", path, std::strerror(err));
+  }
+  if (pid == 0) {  // the child: write, report, and leave without running exit handlers
+    ::close(pipe_fds[0]);
+    if (const int null = ::open("/dev/null", O_WRONLY); null >= 0) ::dup2(null, STDERR_FILENO);  // glibc's abort text
+    std::string why;
+    try {
+      write_checkpoint(path, traj, sim, prov);
+      ::_exit(0);
+    } catch (const std::exception& e) {
+      why = e.what();
+    } catch (...) {
+      why = "unknown error";
+    }
+    for (std::size_t done = 0; done < why.size();) {
+      const ssize_t k = ::write(pipe_fds[1], why.data() + done, why.size() - done);
+      if (k <= 0) break;
+      done += static_cast<std::size_t>(k);
+    }
+    ::_exit(1);
+  }
+  ::close(pipe_fds[1]);
+  std::string why;
+  char buf[512];
+  for (ssize_t k; (k = ::read(pipe_fds[0], buf, sizeof buf)) != 0;) {
+    if (k < 0 && errno == EINTR) continue;
+    if (k < 0) break;
+    why.append(buf, static_cast<std::size_t>(k));
+  }
+  ::close(pipe_fds[0]);
+  int status = 0;
+  while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+  }
+  if (WIFEXITED(status) && WEXITSTATUS(status) == 0) return;
+  std::remove(io::temporary_name(path, pid).c_str());  // left by a writer that crashed
+  if (!why.empty()) throw InputError(why);
+  // A crash inside HDF5 says nothing; the folder's free space against the trajectory's size (the
+  // checkpoint holds a copy of it) usually tells why.
+  namespace fs = std::filesystem;
+  const fs::path dir = fs::path(path).has_parent_path() ? fs::path(path).parent_path() : fs::path(".");
+  std::error_code ec, ec_size;
+  const auto space = fs::space(dir, ec);
+  const auto needed = fs::file_size(traj.temp_path(), ec_size);
+  const std::string how =
+      WIFSIGNALED(status) ? fmt::format("signal {}", WTERMSIG(status)) : fmt::format("exit {}", WEXITSTATUS(status));
+  if (!ec && !ec_size && space.available < needed)
+    fail("{}: No space left on device (the checkpoint writer ended by {}: {} KiB free in '{}', about {} KiB needed)",
+         path, how, space.available / 1024, dir.string(), needed / 1024);
+  fail("{}: the checkpoint writer ended by {}", path, how);
 }
 
 struct Setup {
@@ -398,6 +518,10 @@ void run_demrun(const RunOptions& opt, const io::Provenance& prov) {
     }
   } else {
     jet_in.emplace(opt.jet);
+    // A trajectory holds grains that already left the run (scattered): started again, they
+    // would fly once more. A run goes on from its checkpoint instead.
+    if (jet_in->maybe_parameters("demrun"))
+      fail("{}: is a demrun trajectory, not a jet (continue a run with --resume CHECKPOINT)", opt.jet);
     grains = jet_in->particles("grains");
     set.params = opt.params.resolve(!opt.wall.empty());
     set.t_end = opt.t_end.value_or(250.0);
@@ -441,7 +565,17 @@ void run_demrun(const RunOptions& opt, const io::Provenance& prov) {
       check_state(wall->position, opt.wall + ": /particles/wall/anchor");
       check_state(wall->velocity, opt.wall + ": /particles/wall/velocity");
     }
+    check_start_overlaps(grains.position, wall ? wall->position : Eigen::Matrix3Xd(3, 0), set.overlap_limit,
+                         opt.jet, opt.wall);
   }
+  // A step count no machine gets through (a --dt typed in the wrong unit) is refused; a very
+  // long run is said so before it starts.
+  if (const double steps = set.t_end / set.params.dt; steps > kMaxSteps)
+    fail("t_end {:g} / dt {:g} is {:.3g} steps, more than {:.0e} (the default dt is 0.02 t_c = {:.3g})", set.t_end,
+         set.params.dt, steps, kMaxSteps, 0.02 * set.params.t_c);
+  else if (steps > kLongSteps)
+    std::fprintf(stderr, "%s: note: %.3g steps of dt = %.3g (the default dt is 0.02 t_c = %.3g)\n", prov.tool.c_str(),
+                 steps, set.params.dt, 0.02 * set.params.t_c);
   Simulation sim(set.params, grains, wall, set.zone, set.overlap_limit);
   io::OutputFile out(opt.output, prov);
   std::unique_ptr<TrajectoryWriter> writer;
@@ -528,6 +662,24 @@ void run_demrun(const RunOptions& opt, const io::Provenance& prov) {
 
   const double dt = set.params.dt;
   const auto total_steps = static_cast<std::int64_t>(std::ceil(set.t_end / dt - 0.5));
+  // A checkpoint that cannot be written (a full disk, a folder gone) must not cost the run: it
+  // goes on, its trajectory is kept, and the run fails at the end naming the checkpoint.
+  std::string ck_error;
+  bool ck_current = true;  // the checkpoint on disk holds the last state written
+  std::optional<double> ck_time;  // of the last checkpoint written
+  auto checkpoint = [&] {
+    try {
+      write_checkpoint_apart(opt.checkpoint, out, sim, prov);
+      ck_current = true;
+      ck_time = sim.time();
+    } catch (const std::exception& e) {
+      if (ck_error.empty())
+        std::fprintf(stderr, "%s: warning: %s; the run goes on (the trajectory is kept)\n", prov.tool.c_str(),
+                     e.what());
+      ck_error = e.what();
+      ck_current = false;
+    }
+  };
   const std::int64_t ck_every = opt.checkpoint_dt ? std::max<std::int64_t>(1, std::llround(*opt.checkpoint_dt / dt)) : 0;
   Progress progress(pmode, prov.tool, total_steps, sim.steps());
   SignalGuard signals;
@@ -542,7 +694,7 @@ void run_demrun(const RunOptions& opt, const io::Provenance& prov) {
       if (step % set.frame_every == 0) writer->frame(sim);
       if (ck_every && step % ck_every == 0) {
         writer->drain();
-        write_checkpoint(opt.checkpoint, out, sim, prov);
+        checkpoint();
       }
       progress.update(step, sim.time(), sim.in_flight(), sim.in_flight());
       awake_steps += static_cast<double>(sim.in_flight() - sim.dormant_count());
@@ -560,11 +712,12 @@ void run_demrun(const RunOptions& opt, const io::Provenance& prov) {
   // The checkpoint holds the frames on the frame grid only, so that a resumed run writes the
   // same frames as one that never stopped; the output also gets the final state as a frame.
   writer->drain();
-  if (!opt.checkpoint.empty() && !guard) write_checkpoint(opt.checkpoint, out, sim, prov);
+  if (!opt.checkpoint.empty() && !guard) checkpoint();
   if (s.step % set.frame_every != 0) writer->frame(sim);
   writer->drain();
   h5::write_attr(out.root(), "finished", static_cast<std::int64_t>(finished));
   h5::write_attr(out.root(), "stop_reason", finished ? std::string(sim.in_flight() ? "t_end" : "no grain in flight") : stop);
+  if (!ck_error.empty()) h5::write_attr(out.root(), "checkpoint_error", ck_error);
   writer.reset();
   out.commit();
   progress.finish(s.step, s.time, sim.in_flight(), finished ? "done" : "stopped");
@@ -580,13 +733,22 @@ void run_demrun(const RunOptions& opt, const io::Provenance& prov) {
                         sim.max_wake_overlap(), sim.wake_shift(), how);
     std::fprintf(stderr, "%s: %s\n", prov.tool.c_str(), how.c_str());
   }
+  const std::string ck_failed =
+      ck_error.empty() ? std::string()
+      : ck_current     ? fmt::format("a checkpoint failed ({}), a later one succeeded", ck_error)
+      : ck_time        ? fmt::format("the checkpoint failed ({}); {} holds the state at t = {:.6g}", ck_error,
+                                     opt.checkpoint, *ck_time)
+                       : fmt::format("the checkpoint failed ({}); none was written", ck_error);
   if (!finished) {
     std::string where = fmt::format("frames so far in {}", opt.output);
-    if (!opt.checkpoint.empty())
+    if (!ck_failed.empty())
+      where += "; " + ck_failed;
+    else if (!opt.checkpoint.empty())
       where += guard ? fmt::format(", last checkpoint in {}", opt.checkpoint)
                      : fmt::format(", checkpoint in {} (continue with --resume {})", opt.checkpoint, opt.checkpoint);
     fail("{}; {}", stop, where);
   }
+  if (!ck_failed.empty()) fail("the run finished and {} is complete, but {}", opt.output, ck_failed);
 }
 
 }  // namespace gj::dem

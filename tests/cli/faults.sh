@@ -1,9 +1,11 @@
 #!/usr/bin/env bash
-# Faults from outside (issue 8): SIGTERM and SIGINT during demrun leave a complete trajectory of
-# the frames so far (finished = 0) and a checkpoint that --resume continues, bitwise on the frame
-# grid; kill -9 leaves no file under the output's name (only a temporary, which the next writer
-# of that name removes) so Make reruns the step; a full disk (RLIMIT_FSIZE, SIGXFSZ ignored so
-# writes fail with EFBIG) gives one line, exit 1 and no output, for demrun and the analysis tools.
+# Faults from outside: SIGTERM and SIGINT during demrun leave a complete trajectory of the frames
+# so far (finished = 0) and a checkpoint that --resume continues, bitwise on the frame grid;
+# kill -9 leaves no file under the output's name (only a temporary, which the next writer of that
+# name removes) so Make reruns the step; a full disk (RLIMIT_FSIZE, SIGXFSZ ignored so writes fail
+# with EFBIG) gives one line, exit 1 and no output, for demrun and the analysis tools, except a
+# checkpoint that does not fit: the run goes on and keeps its trajectory (tests/cli/fulldisk.sh
+# does the same on a real full file system).
 # usage: faults.sh BIN_DIR WORK_DIR PYTHON
 source "$(dirname "$0")/common.sh"
 D="$bin/demrun"
@@ -121,7 +123,13 @@ ck_run=("$D" --jet long.h5 --wall wall.h5 --t-end 0.5 --frame-dt 0.5 --checkpoin
 "${ck_run[@]}" 2>/dev/null || bad "the trial run for the checkpoint limit failed"
 traj_kib=$(( $(stat -c %s dfull.h5) / 1024 )); ck_kib=$(( $(stat -c %s dfull.ck.h5) / 1024 ))
 if [ $((ck_kib - traj_kib)) -gt 16 ]; then
-  full $(( (traj_kib + ck_kib) / 2 )) dfull.h5 "File too large" "${ck_run[@]}"
+  rm -f dfull*
+  ( trap '' XFSZ; ulimit -f $(( (traj_kib + ck_kib) / 2 )); exec "${ck_run[@]}" ) >/dev/null 2>full.err; st=$?
+  [ "$st" = 1 ] && [ "$(wc -l <full.err)" = 2 ] && head -1 full.err | grep -q "^demrun: warning: dfull.ck.h5: .*File too large; the run goes on" \
+    && tail -1 full.err | grep -q "^demrun: the run finished and dfull.h5 is complete, but the checkpoint failed" \
+    && "$py" -c "import h5py; f = h5py.File('dfull.h5'); assert f.attrs['complete'] == 1 and f.attrs['finished'] == 1" \
+    && [ ! -e dfull.ck.h5 ] && [ -z "$(ls -A | grep '^\.dfull')" ] && ok \
+    || { bad "a checkpoint that does not fit: exit $st, or the trajectory lost"; cat full.err; ls -A | grep dfull; }
 else
   bad "the checkpoint ($ck_kib KiB) is not larger than the trajectory ($traj_kib KiB): no limit between them"
 fi
