@@ -222,6 +222,23 @@ check: all
 check-quick: check
 
 
+# publish: the results of $(P) (tables, figures, the report, the per-point analysis files and
+# options) copied into results/$(PROFILE)/ with the same layout, for committing; the scenes,
+# trajectories and checkpoints stay behind. Refused over PUBLISH_MAX_MB (default 30) in all.
+PUBLISH_DIR    ?= results/$(PROFILE)
+PUBLISH_MAX_MB ?= 30
+PUBLISH_FILES   = -name '*.tsv' -o -name '*.png' -o -name '*.md' -o -name 'point.cfg' -o -name 'traj-*.time' \
+                  -o \( -name '*.h5' ! -name 'traj-*' ! -name 'jet-*' ! -name 'wall*.h5' ! -name '.*' \)
+.PHONY: publish
+publish:
+	@test -f $(P)/report.md || { echo "publish: $(P)/report.md is missing: run the studies first (make ... PROFILE=$(PROFILE) all)" >&2; exit 1; }
+	@size=$$(cd $(P) && find . -type f \( $(PUBLISH_FILES) \) -print0 | du -cm --files0-from=- | tail -1 | cut -f1); \
+	  if [ "$$size" -gt $(PUBLISH_MAX_MB) ]; then echo "publish: $$size MB to publish, more than PUBLISH_MAX_MB=$(PUBLISH_MAX_MB)" >&2; exit 1; fi
+	rm -rf $(PUBLISH_DIR).new && mkdir -p $(PUBLISH_DIR).new
+	cd $(P) && find . -type f \( $(PUBLISH_FILES) \) -print0 | xargs -0 -r cp --parents -t $(abspath $(PUBLISH_DIR).new)
+	rm -rf $(PUBLISH_DIR) && mv $(PUBLISH_DIR).new $(PUBLISH_DIR)
+	@echo "publish: $(P) -> $(PUBLISH_DIR) ($$(du -sh $(PUBLISH_DIR) | cut -f1))"
+
 clean-traj:
 	find $(P) -name 'traj-*.h5' -o -name 'traj-*.ckpt.h5' -o -name 'traj-*.xmf' -o -name '.traj-*.tmp.*' | xargs -r rm -f
 clean-studies:
