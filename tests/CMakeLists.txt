@@ -53,6 +53,15 @@ add_test(NAME "cli: faults" COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/faults.
          ${CMAKE_BINARY_DIR}/bin ${CMAKE_BINARY_DIR}/cli-faults ${GRANJET_PYTHON})
 set_tests_properties("cli: faults" PROPERTIES LABELS cli)
 
+# --config (unknown keys refused, records accepted back) and the usage a user meets first (seeds,
+# fitkin's domain and subcommands, the plot scripts' failures).
+add_test(NAME "cli: config" COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/config.sh
+         ${CMAKE_BINARY_DIR}/bin ${CMAKE_BINARY_DIR}/cli-config ${GRANJET_PYTHON})
+set_tests_properties("cli: config" PROPERTIES LABELS cli)
+add_test(NAME "cli: usage" COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/usage.sh
+         ${CMAKE_BINARY_DIR}/bin ${CMAKE_BINARY_DIR}/cli-usage ${GRANJET_PYTHON})
+set_tests_properties("cli: usage" PROPERTIES LABELS cli)
+
 # Seeded mutation fuzzing of every reader (tests/fuzz/fuzz_readers.py): exit 0 or 1 only, one
 # line on failure, no output left behind (-DGRANJET_FUZZ_MUTANTS=N for more or fewer mutants).
 set(GRANJET_FUZZ_MUTANTS 300 CACHE STRING "mutants of the fuzz test")

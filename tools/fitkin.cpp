@@ -8,6 +8,7 @@
 
 #include "cli/cli.hpp"
 #include "theory/fitkin.hpp"
+#include "theory/kinetic.hpp"
 
 int main(int argc, char** argv) {
   gj::theory::TheorySpec theory;
@@ -32,7 +33,8 @@ int main(int argc, char** argv) {
     c_theory->add_option("--e", theory.e, "normal restitution coefficient")
         ->required()->check(gj::cli::in_range(0, 1));
     c_theory->add_option("--phi", theory.phi, "packing fractions, comma-separated, in [0, 0.64)")
-        ->required()->delimiter(',')->check(gj::cli::in_range(0, 0.64));
+        ->required()->delimiter(',')->check(gj::cli::below(0, gj::theory::kPhiJam));
+    gj::cli::set_example(*c_theory, "fitkin theory --e 0.75 --phi 0.1,0.3,0.5");
 
     c_ebar = app.add_subcommand(
         "ebar",
@@ -48,7 +50,8 @@ int main(int argc, char** argv) {
         "See docs/ANALYSIS.md for the derivation.");
     c_ebar->add_option("--e", ebar.e, "normal restitution coefficient")
         ->required()->check(gj::cli::in_range(0, 1));
-    c_ebar->add_option("--mu", ebar.mu, "friction coefficient")
+    c_ebar->add_option("--mu", ebar.mu, "friction coefficient, >= 0; e_bar must come out in [0, 1] "
+                                        "(the expansion: mu <= 0.468 at e = 0.75)")
         ->required()->check(gj::cli::non_negative());
     CLI::Option* o_full = c_ebar->add_flag(
         "--full", ebar.full, "print the full Jenkins-Zhang value instead of the expansion");
@@ -56,6 +59,7 @@ int main(int argc, char** argv) {
                        "with --full: tangential restitution of sticking contacts, in [-1, 1] "
                        "(-1 smooth, 0 the tangential contact velocity stops, 1 it reverses)")
         ->check(gj::cli::in_range(-1, 1))->needs(o_full)->capture_default_str();
+    gj::cli::set_example(*c_ebar, "fitkin ebar --e 0.75 --mu 0.2 --full");
 
     c_psi0 = app.add_subcommand("psi0", "weighted Levenberg-Marquardt fit of psi0(X) = "
                                         "sqrt(C0'^2 (1 - exp(-C1^2 X^2/C0'^2))) + C2, C0' = C0 - C2, "
@@ -66,12 +70,14 @@ int main(int argc, char** argv) {
     c_psi0->add_option("--points", psi0.points, "points of the fitted curve")
         ->check(CLI::Range(2, 1000000))->capture_default_str();
     gj::cli::add_output(*c_psi0, out_psi0);
+    gj::cli::set_example(*c_psi0, "fitkin psi0 scatter-X1.h5 scatter-X2.h5 scatter-X4.h5 -o fit.h5");
 
     auto mesh_cmd = [&](const char* name, const char* what, gj::theory::MeshSpec& s, std::string& o) {
       CLI::App* c = app.add_subcommand(name, what);
       c->add_option("mesh", s.inputs, "meshstats outputs (/mesh, /fields, /parameters/demrun)")
           ->required()->check(CLI::ExistingFile);
       gj::cli::add_output(*c, o);
+      gj::cli::set_example(*c, std::string("fitkin ") + name + " mesh-f0.7.h5 mesh-f0.9.h5 -o " + name + ".h5");
       return c;
     };
     c_eos = mesh_cmd("eos", "measured P/(n T_g) and P_a/(n T_a) per ring against 1 + 2 phi (1+e) chi",

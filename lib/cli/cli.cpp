@@ -1,5 +1,6 @@
 #include "cli/cli.hpp"
 
+#include <charconv>
 #include <cmath>
 #include <iostream>
 
@@ -7,6 +8,7 @@
 #include <omp.h>
 #endif
 
+#include "cli/config.hpp"
 #include "core/error.hpp"
 #include "granjet/version.hpp"
 
@@ -42,6 +44,29 @@ CLI::Validator number_check(const std::function<std::string(double)>& check,
 
 std::string fmt_num(double x) { return fmt::format("{:g}", x); }
 
+std::string joined(const std::vector<std::string>& v) {
+  std::string s;
+  for (const auto& x : v) s += (s.empty() ? "" : ", ") + x;
+  return s;
+}
+
+// For a tool with subcommands given none: which word was taken for one, and the valid ones;
+// "" otherwise.
+std::string subcommand_problem(const CLI::App& app) {
+  std::vector<std::string> names;
+  for (const CLI::App* s : app.get_subcommands([](const CLI::App*) { return true; }))
+    names.push_back(s->get_name());
+  if (names.empty() || !app.get_subcommands().empty()) return "";
+  const auto rest = app.remaining();
+  if (rest.empty() || rest.front().empty() || rest.front()[0] == '-')
+    return fmt::format("a subcommand is required: one of {}", joined(names));
+  const std::string& word = rest.front();
+  const std::string near = nearest(word, names);
+  return fmt::format("unknown subcommand '{}'{}; the subcommands are {}", word,
+                     edit_distance(word, near) <= 2 ? fmt::format(" (did you mean '{}'?)", near) : "",
+                     joined(names));
+}
+
 }  // namespace
 
 CLI::Validator finite() {
@@ -61,6 +86,14 @@ CLI::Validator in_range(double lo, double hi) {
       },
       fmt::format("in [{:g}, {:g}]", lo, hi));
 }
+CLI::Validator below(double lo, double hi) {
+  return number_check(
+      [lo, hi](double x) {
+        return (x >= lo && x < hi) ? std::string()
+                                   : fmt::format("{:g} is out of range [{:g}, {:g})", x, lo, hi);
+      },
+      fmt::format("in [{:g}, {:g})", lo, hi));
+}
 CLI::Validator above(double lo, double hi) {
   return number_check(
       [lo, hi](double x) {
@@ -78,9 +111,30 @@ CLI::Option* add_output(CLI::App& app, std::string& path) {
 }
 
 CLI::Option* add_seed(CLI::App& app, std::uint64_t& seed, const std::string& what) {
-  return app.add_option("--seed", seed, "random seed for " + what + " (same seed, same file)")
-      ->check(CLI::NonNegativeNumber)
+  // Checked on the text: CLI11's conversion saturates an out-of-range integer silently, and a
+  // seed above kMaxSeed would not survive the int64 attribute it is recorded in.
+  const CLI::Validator range(
+      [](std::string& s) -> std::string {
+        std::uint64_t v = 0;
+        const char* end = s.data() + s.size();
+        const auto [ptr, ec] = std::from_chars(s.data(), end, v);
+        const bool digits = !s.empty() && s.find_first_not_of("0123456789") == std::string::npos;
+        const bool negative = s.size() > 1 && s[0] == '-' &&
+                              s.find_first_not_of("0123456789", 1) == std::string::npos;
+        if (!digits && !negative) return fmt::format("'{}' is not an integer in [0, {}]", s, kMaxSeed);
+        if (negative || ec != std::errc() || ptr != end || v > kMaxSeed)
+          return fmt::format("{} is out of range [0, {}]", s, kMaxSeed);
+        return "";
+      },
+      fmt::format("in [0, {}]", kMaxSeed));
+  return app
+      .add_option("--seed", seed, "random seed for " + what + " (same seed, same file)")
+      ->check(range)
       ->capture_default_str();
+}
+
+void set_example(CLI::App& app, const std::string& example) {
+  app.footer("Example:\n  " + example);
 }
 
 CLI::Option* add_threads(CLI::App& app, int& threads) {
@@ -111,9 +165,11 @@ int run_tool(int argc, char** argv, const ToolInfo& info,
   CLI::App app(info.description, info.name);
   app.set_version_flag("--version", std::string(info.name) + " (granjet) " + kVersionString);
   app.set_config("--config", "", "read options from a TOML file (the command line overrides it)");
-  if (!info.example.empty()) app.footer("Example:\n  " + info.example);
+  if (!info.example.empty()) set_example(app, info.example);
   app.get_formatter()->column_width(34);
+  app.fallthrough();  // subcommands pass on what is not theirs: --config after a subcommand
   setup(app);
+  const auto config = check_config(app, info.name);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -131,10 +187,17 @@ int run_tool(int argc, char** argv, const ToolInfo& info,
   } catch (const CLI::FileError& e) {
     std::cerr << info.name << ": " << one_line(e.what()) << "\n";
     return 1;
+  } catch (const CLI::ConfigError& e) {  // a config file's content is input
+    std::cerr << info.name << ": " << one_line(e.what()) << "\n";
+    return 1;
   } catch (const CLI::ParseError& e) {
-    std::cerr << info.name << ": " << one_line(e.what()) << " (see --help)\n";
+    const std::string sub = subcommand_problem(app);
+    std::cerr << info.name << ": " << one_line(sub.empty() ? e.what() : sub) << " (see --help)\n";
     return 2;
   }
+  for (const auto& [file, keys] : config->ignored())
+    std::cerr << info.name << ": note: --config " << file << ": ignored as recorded values that are not "
+              << "options: " << joined(keys) << "\n";
   try {
     run(io::Provenance{info.name, io::join_command_line(argc, argv)});
     return 0;

@@ -6,6 +6,7 @@
 // Every error is one stderr line "tool: message".
 #include <cstdint>
 #include <functional>
+#include <limits>
 #include <string>
 
 #include <CLI/CLI.hpp>
@@ -28,6 +29,9 @@ int run_tool(int argc, char** argv, const ToolInfo& info,
 
 // Shared options: the same name, meaning and help text in every tool.
 CLI::Option* add_output(CLI::App& app, std::string& path);
+// --seed: an integer in [0, kMaxSeed], the range an int64 attribute records exactly; anything
+// else (negative, too large, not an integer) is refused with the range.
+inline constexpr auto kMaxSeed = static_cast<std::uint64_t>(std::numeric_limits<std::int64_t>::max());
 CLI::Option* add_seed(CLI::App& app, std::uint64_t& seed, const std::string& what);
 CLI::Option* add_threads(CLI::App& app, int& threads);
 
@@ -37,6 +41,10 @@ CLI::Validator positive();                       // finite, > 0
 CLI::Validator non_negative();                   // finite, >= 0
 CLI::Validator in_range(double lo, double hi);   // finite, lo <= x <= hi
 CLI::Validator above(double lo, double hi);      // finite, lo < x <= hi
+CLI::Validator below(double lo, double hi);      // finite, lo <= x < hi
+
+// The "Example:" footer of --help; a subcommand gets its own this way (else its parent's).
+void set_example(CLI::App& app, const std::string& example);
 
 // Applies --threads (OpenMP); 0 means all cores.
 void set_threads(int threads);

@@ -59,15 +59,21 @@ std::string joined(const std::vector<std::string>& v) {
   return s;
 }
 
+// Refuses an e_bar outside [0, 1]: the small-friction expansion grows again past its minimum at
+// mu = pi/18 and leaves [0, 1] (e = 0.75: above mu = 0.468), where it no longer means anything.
+void check_e_bar(double ee, double e, double mu, const std::string& where) {
+  if (!(ee >= 0 && ee <= 1))
+    fail("{}e_bar = e - (pi/2) mu + (9/2) mu^2 = {:g} for e = {:g}, mu = {:g} is outside [0, 1] "
+         "(the small-friction expansion does not hold)",
+         where, ee, e, mu);
+}
+
 // e_eff for a file's /parameters/demrun, refusing e_bar outside [0, 1].
 double theory_e(double e, double mu, const std::string& where) {
   if (!(e >= 0 && e <= 1)) fail("{}: e = {:g} is out of range [0, 1]", where, e);
   if (!(mu >= 0)) fail("{}: mu = {:g} must be >= 0", where, mu);
   const double ee = effective_e(e, mu);
-  if (!(ee >= 0 && ee <= 1))
-    fail("{}: e_bar = e - (pi/2) mu + (9/2) mu^2 = {:g} for e = {:g}, mu = {:g} is outside [0, 1] "
-         "(the small-friction expansion does not hold)",
-         where, ee, e, mu);
+  check_e_bar(ee, e, mu, where + ": ");
   return ee;
 }
 
@@ -213,8 +219,17 @@ void EbarSpec::validate() const {
 
 std::string ebar_text(const EbarSpec& spec) {
   spec.validate();
-  return io::cell(spec.full ? e_bar_full(spec.e, spec.mu, spec.beta0) : e_bar(spec.e, spec.mu)) +
-         "\n";
+  if (spec.full) {
+    const double ee = e_bar_full(spec.e, spec.mu, spec.beta0);
+    if (!(ee >= 0 && ee <= 1))
+      fail("the full Jenkins-Zhang e_bar = {:g} for e = {:g}, mu = {:g}, beta0 = {:g} is outside [0, 1] "
+           "(it holds for nearly elastic grains)",
+           ee, spec.e, spec.mu, spec.beta0);
+    return io::cell(ee) + "\n";
+  }
+  const double ee = e_bar(spec.e, spec.mu);
+  check_e_bar(ee, spec.e, spec.mu, "");
+  return io::cell(ee) + "\n";
 }
 
 // --- psi0 --------------------------------------------------------------------------------------
@@ -249,6 +264,7 @@ void run_fit_psi0(const Psi0FitSpec& spec, const std::string& output, const io::
   par.set("model", "psi0 = sqrt(C0'^2 (1 - exp(-C1^2 X^2 / C0'^2))) + C2, C0' = C0 - C2");
   par.set("weights", r.weighted ? "1/psi0_sem^2; covariance (J^T W J)^-1"
                                 : "equal (a psi0_sem is 0); covariance scaled by chi2/dof");
+  par.set("points", std::int64_t{spec.points});
   write_provenance(out, files, spec.inputs, par);
   h5::Handle g = h5::create_group(out.root(), "fit");
   const char* names[3] = {"C0", "C1", "C2"};

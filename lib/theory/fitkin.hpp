@@ -30,7 +30,9 @@ struct TheorySpec {
 std::string theory_table(const TheorySpec& spec);
 
 // fitkin ebar: e_bar(e, mu) as text (one line): the small-friction expansion, or with full the
-// full Jenkins-Zhang value e_bar_full(e, mu, beta0) (kinetic.hpp).
+// full Jenkins-Zhang value e_bar_full(e, mu, beta0) (kinetic.hpp). A value outside [0, 1] is
+// refused (InputError), as the comparisons refuse it: the expansion leaves [0, 1] once mu is not
+// small (e = 0.75: mu > 0.468).
 struct EbarSpec {
   double e = 0.75;
   double mu = 0.2;
