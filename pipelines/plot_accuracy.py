@@ -19,12 +19,18 @@ Usage: plot_accuracy.py accuracy.tsv [--meta meta.tsv] -o accuracy.png [--summar
 import argparse
 import csv
 import math
-import os
 
 import matplotlib
 import numpy as np
+
+import h5open  # pipelines/h5open.py
+
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+
+TOOL = "plot_accuracy.py"
+COLUMNS = ("case", "integrator", "observable", "status", "dt_over_tc", "dt", "value", "reference", "error",
+           "noise", "cost_s", "run_wall_s")
 
 LABEL = {"e": "e (collision)", "t_c": "t_c (collision)", "energy_drift": "energy drift (elastic gas)",
          "psi0": "psi0 (jet)", "sigma_zz": "sigma_zz inner rings (jet)", "T_g": "T_g inner rings (jet)"}
@@ -33,14 +39,29 @@ STYLE = {"ab2": dict(ls="-", marker="o"), "vv": dict(ls="--", marker="s")}
 FLOOR = 1e-7  # errors drawn no lower than this (an exact zero has no place on a log axis)
 
 
+def read_tsv(path, columns):
+    """The rows of a TSV with a header holding `columns`; fails with one line otherwise."""
+    try:
+        with open(path, encoding="utf-8") as f:
+            rows = list(csv.DictReader(f, delimiter="\t"))
+    except (OSError, UnicodeDecodeError, csv.Error) as exc:
+        raise SystemExit(f"{TOOL}: {path}: cannot read ({getattr(exc, 'strerror', None) or exc})")
+    missing = [c for c in columns if not rows or c not in rows[0]]
+    if missing:
+        raise SystemExit(f"{TOOL}: {path}: no rows, or no column {', '.join(missing)}")
+    return rows
+
+
 def read(path):
-    with open(path) as f:
-        rows = list(csv.DictReader(f, delimiter="\t"))
-    for r in rows:
-        for k in ("dt_over_tc", "dt", "value", "reference", "error", "noise", "cost_s", "run_wall_s"):
-            r[k] = float(r[k])
-        if r["status"] != "ok":
-            r["error"] = float("inf")
+    rows = read_tsv(path, COLUMNS)
+    try:
+        for r in rows:
+            for k in ("dt_over_tc", "dt", "value", "reference", "error", "noise", "cost_s", "run_wall_s"):
+                r[k] = float(r[k])
+            if r["status"] != "ok":
+                r["error"] = float("inf")
+    except (TypeError, ValueError) as exc:
+        raise SystemExit(f"{TOOL}: {path}: not a numeric table ({exc})")
     return rows
 
 
@@ -104,11 +125,16 @@ def main():
     ap.add_argument("--summary")
     ap.add_argument("--tol", type=float, default=0.01)
     a = ap.parse_args()
+    for out in (a.output, a.summary):
+        if out:
+            h5open.check_output(out, TOOL)
     rows = read(a.table)
     meta = {}
     if a.meta:
-        with open(a.meta) as f:
-            meta = {r["key"]: float(r["value"]) for r in csv.DictReader(f, delimiter="\t")}
+        try:
+            meta = {r["key"]: float(r["value"]) for r in read_tsv(a.meta, ("key", "value"))}
+        except (TypeError, ValueError) as exc:
+            raise SystemExit(f"{TOOL}: {a.meta}: not a key/value table ({exc})")
     kn = knees(rows, a.tol)
 
     fig, axes = plt.subplots(2, 4, figsize=(17, 8))
@@ -169,9 +195,7 @@ def main():
     ax.text(0.0, 0.35, "\n".join(text) + "\nnumbers at the points: dt / t_c", transform=ax.transAxes,
             fontsize=9, va="top")
     fig.tight_layout()
-    tmp = a.output + ".tmp.png"
-    fig.savefig(tmp, dpi=90)
-    os.replace(tmp, a.output)
+    h5open.save_figure(fig, a.output, TOOL, dpi=90)
 
     if a.summary:
         write_summary(a, rows, meta, kn)
@@ -251,10 +275,10 @@ def write_summary(a, rows, meta, kn):
     noise = {r["observable"]: r["noise"] for r in rows if r["case"] == "jet"}
     L += ["", "Realisation noise of the jet's errors (sqrt 2 x the standard deviation of 8 runs at "
           "0.02 t_c whose steps differ by parts in 1e9, relative): " + ", ".join(f"{o} {100 * v:.2g} %" for o, v in noise.items()) + "."]
-    tmp = a.summary + ".tmp"
-    with open(tmp, "w") as f:
-        f.write("\n".join(L) + "\n")
-    os.replace(tmp, a.summary)
+    def write(tmp):
+        with open(tmp, "w", encoding="utf-8") as f:
+            f.write("\n".join(L) + "\n")
+    h5open.write_atomic(a.summary, TOOL, write)
 
 
 if __name__ == "__main__":

@@ -31,6 +31,8 @@ import h5py
 import matplotlib
 import numpy as np
 
+import h5open  # pipelines/h5open.py
+
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
@@ -38,21 +40,17 @@ GROUP = {"psi0": "fit", "eos": "eos", "viscosity": "viscosity", "yield": "yield"
 MARKERS = "osD^v<>p*h"
 
 
+TOOL = "plot_fitkin.py"
+
+
 def fail(msg):
-    raise SystemExit(f"plot_fitkin: {msg}")
+    raise SystemExit(f"{TOOL}: {msg}")
 
 
 def read_group(path, group):
     """The datasets of /<group> (recursively, as 'sub/name'), the parameter attributes, the attrs."""
-    try:
-        f = h5py.File(path, "r")
-    except OSError as exc:
-        fail(f"{path}: cannot open as HDF5 ({exc.__class__.__name__})")
-    with f:
-        if f.attrs.get("complete") != 1:
-            fail(f"{path}: incomplete file (no root attribute complete = 1)")
-        if group not in f:
-            fail(f"{path}: not a fitkin {[k for k, v in GROUP.items() if v == group][0]} output (no /{group})")
+    kind = [k for k, v in GROUP.items() if v == group][0]
+    with h5open.open_complete(path, group, TOOL, f"not a fitkin {kind} output") as f:
         data = {}
 
         def grab(name, obj):
@@ -346,11 +344,12 @@ def main():
     args = ap.parse_args()
     if args.label and args.kind not in ("theory", "psi0"):
         ap.error("--label applies to KIND theory and psi0 only (the other outputs carry their e)")
+    h5open.check_output(args.output, TOOL)
     fig = {"psi0": plot_psi0, "eos": plot_eos, "viscosity": plot_viscosity, "yield": plot_yield,
            "theory": plot_theory}[args.kind](args)
     fig.tight_layout()
-    fig.savefig(args.output, dpi=110)
-    print(f"plot_fitkin: wrote {args.output}")
+    h5open.save_figure(fig, args.output, TOOL, dpi=110)
+    print(f"{TOOL}: wrote {args.output}")
 
 
 if __name__ == "__main__":

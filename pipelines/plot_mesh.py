@@ -6,23 +6,22 @@ usage: plot_mesh.py mesh.h5 [more.h5 ...] -o profiles.png
 """
 import argparse
 
-import h5py
 import matplotlib
-import numpy as np
+
+import h5open  # pipelines/h5open.py
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
+TOOL = "plot_mesh.py"
 AXES = ("r", "theta", "z")
 TEX = {"r": "r", "theta": r"\theta ", "z": "z"}
 
 
 def load(path):
-    with h5py.File(path, "r") as f:
-        if f.attrs.get("complete") != 1:
-            raise SystemExit(f"plot_mesh: {path}: incomplete file")
-        if "fields" not in f or "mesh" not in f:
-            raise SystemExit(f"plot_mesh: {path}: not a meshstats file (no /fields, /mesh)")
+    with h5open.open_complete(path, "fields", TOOL, "not a meshstats output") as f:
+        if "mesh" not in f:
+            raise SystemExit(f"{TOOL}: {path}: not a meshstats output (no /mesh)")
         fields = {k: f["fields"][k][()] for k in f["fields"]}
         edges = f["mesh/r_edges"][()]
         r_tar = f["mesh"].attrs.get("r_tar", None)
@@ -39,11 +38,12 @@ def main():
     ap.add_argument("files", nargs="+", help="meshstats outputs")
     ap.add_argument("-o", "--output", required=True, help="the PNG to write")
     args = ap.parse_args()
+    h5open.check_output(args.output, TOOL)
+    loaded = [(path, load(path)) for path in args.files]  # every file checked before drawing
 
     fig, axs = plt.subplots(2, 3, figsize=(14, 8))
     (a_phi, a_T, a_P), (a_sig, a_v, a_D) = axs
-    for path in args.files:
-        F, edges, r_tar, count = load(path)
+    for path, (F, edges, r_tar, count) in loaded:
         r = 0.5 * (edges[:-1] + edges[1:])
         tag = "" if len(args.files) == 1 else f" {path}"
         band(a_phi, r, F["phi"], F["phi_sem"], r"$\phi$" + tag)
@@ -77,8 +77,8 @@ def main():
     frames, seeds = (int(count[0]), int(count[1])) if len(count) == 2 else (0, 0)
     fig.suptitle(f"meshstats profiles ({frames} frames, {seeds} seeds; error bars: s.e. over seeds)")
     fig.tight_layout()
-    fig.savefig(args.output, dpi=110)
-    print(f"plot_mesh: wrote {args.output}")
+    h5open.save_figure(fig, args.output, TOOL, dpi=110)
+    print(f"{TOOL}: wrote {args.output}")
 
 
 if __name__ == "__main__":

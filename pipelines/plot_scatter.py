@@ -16,20 +16,17 @@ import h5py
 import matplotlib
 import numpy as np
 
+import h5open  # pipelines/h5open.py
+
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 
+TOOL = "plot_scatter.py"
+
+
 def load(path):
-    try:
-        f = h5py.File(path, "r")
-    except OSError as exc:
-        raise SystemExit(f"plot_scatter: {path}: cannot open as HDF5 ({exc.__class__.__name__})")
-    with f:
-        if f.attrs.get("complete") != 1:
-            raise SystemExit(f"plot_scatter: {path}: incomplete file (no root attribute complete = 1)")
-        if "scatter" not in f:
-            raise SystemExit(f"plot_scatter: {path}: not a scatter output (no /scatter)")
+    with h5open.open_complete(path, "scatter", TOOL, "not a scatter output") as f:
         return {k: f["scatter"][k][()] for k in f["scatter"] if isinstance(f["scatter"][k], h5py.Dataset)}
 
 
@@ -53,6 +50,7 @@ def main():
     ap.add_argument("files", nargs="+", help="scatter outputs")
     ap.add_argument("-o", "--output", required=True, help="the PNG to write")
     args = ap.parse_args()
+    h5open.check_output(args.output, TOOL)
 
     loaded = sorted(((path, load(path)) for path in args.files),
                     key=lambda ps: (float(ps[1]["X"]), float(ps[1]["eps"])))
@@ -105,8 +103,8 @@ def main():
     a_phi.legend(**below)
     fig.suptitle("scatter: the grains thrown off the target; errors: " + "; ".join(sorted(hows)), fontsize=11)
     fig.tight_layout()
-    fig.savefig(args.output, dpi=110)
-    print(f"plot_scatter: wrote {args.output}")
+    h5open.save_figure(fig, args.output, TOOL, dpi=110)
+    print(f"{TOOL}: wrote {args.output}")
 
 
 if __name__ == "__main__":

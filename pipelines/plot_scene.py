@@ -8,29 +8,40 @@ coloured by speed.
 """
 import argparse
 
-import h5py
 import matplotlib
+
+import h5open  # pipelines/h5open.py
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
+TOOL = "plot_scene.py"
+GROUPS = ("grains", "wall")
 
-def frame(path, group, time=None):
-    """Positions and speeds of one frame of a group (grains in flight only), or None."""
-    with h5py.File(path) as f:
-        if f.attrs.get("complete") != 1:
-            raise SystemExit(f"plot_scene: {path}: incomplete file")
-        base = f"particles/{group}"
-        if f"{base}/position/value" not in f:
-            return None
-        times = f[f"{base}/position/time"][()]
-        k = len(times) - 1 if time is None else int(abs(times - time).argmin())
-        x = f[f"{base}/position/value"][k]
-        v = f[f"{base}/velocity/value"][k] if f"{base}/velocity/value" in f else 0 * x
-        if f"{base}/state/value" in f:
-            keep = f[f"{base}/state/value"][k] == 0
-            x, v = x[keep], v[keep]
-        return x, (v**2).sum(axis=1) ** 0.5, times[k]
+
+def frames(path, time=None):
+    """{group: (positions, speeds, time)} of the frame nearest to `time` (default: the last), grains
+    in flight only; fails unless the file holds particle positions (a jet, wall or trajectory)."""
+    with h5open.open_complete(path, "particles", TOOL, "not a trajectory, jet or wall file") as f:
+        out = {}
+        for group in GROUPS:
+            base = f"particles/{group}"
+            if f"{base}/position/value" not in f or f"{base}/position/time" not in f:
+                continue
+            times = f[f"{base}/position/time"][()]
+            if len(times) == 0:
+                continue
+            k = len(times) - 1 if time is None else int(abs(times - time).argmin())
+            x = f[f"{base}/position/value"][k]
+            v = f[f"{base}/velocity/value"][k] if f"{base}/velocity/value" in f else 0 * x
+            if f"{base}/state/value" in f:
+                keep = f[f"{base}/state/value"][k] == 0
+                x, v = x[keep], v[keep]
+            out[group] = x, (v**2).sum(axis=1) ** 0.5, times[k]
+        if not out:
+            raise SystemExit(f"{TOOL}: {path}: not a trajectory, jet or wall file "
+                             "(no /particles/grains or /particles/wall positions)")
+        return out
 
 
 def main():
@@ -39,13 +50,14 @@ def main():
     ap.add_argument("--time", type=float, help="frame time of a trajectory (default: last)")
     ap.add_argument("-o", "--output", required=True)
     args = ap.parse_args()
+    h5open.check_output(args.output, TOOL)
+    loaded = [frames(path, args.time) for path in args.files]  # every file checked before drawing
     fig, (side, top) = plt.subplots(1, 2, figsize=(10, 5), gridspec_kw={"width_ratios": [1, 1]})
-    for path in args.files:
+    for got in loaded:
         for group, colour in (("grains", None), ("wall", "tab:red")):
-            got = frame(path, group, args.time)
-            if got is None:
+            if group not in got:
                 continue
-            x, speed, t = got
+            x, speed, t = got[group]
             # Grains coloured by speed (0 to 1.2 u0), wall particles in one colour.
             style = dict(c=speed, cmap="viridis", vmin=0, vmax=1.2) if colour is None else dict(c=colour)
             side.scatter(x[:, 0], x[:, 2], s=2, label=f"{group} ({len(x)}), t = {t:.1f}", **style)
@@ -60,8 +72,8 @@ def main():
     top.set_title("top view")
     top.set_aspect("equal")
     fig.tight_layout()
-    fig.savefig(args.output, dpi=120)
-    print(f"plot_scene: wrote {args.output}")
+    h5open.save_figure(fig, args.output, TOOL, dpi=120)
+    print(f"{TOOL}: wrote {args.output}")
 
 
 if __name__ == "__main__":

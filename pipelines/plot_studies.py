@@ -35,12 +35,15 @@ COMP = ("r", "theta", "z")
 TEX = {"r": "r", "theta": r"\theta", "z": "z"}
 
 
+TOOL = "plot_studies.py"
+
+
 def fail(msg):
-    raise SystemExit(f"plot_studies: {msg}")
+    raise SystemExit(f"{TOOL}: {msg}")
 
 
 def open_complete(path, group):
-    return h5open.open_complete(path, group, "plot_studies", "not the kind of file this figure needs")
+    return h5open.open_complete(path, group, TOOL, "not the kind of file this figure needs")
 
 
 def load_mesh(path):
@@ -273,11 +276,12 @@ def main():
     ap.add_argument("files", nargs="+")
     ap.add_argument("-o", "--output", required=True, help="the PNG to write")
     args = ap.parse_args()
+    h5open.check_output(args.output, TOOL)
     fig = {"v2": plot_v2, "stress": plot_stress, "ratio": plot_ratio, "vdf": plot_vdf, "fields": plot_fields,
            "strong": plot_strong}[args.kind](args)
     fig.tight_layout()
-    fig.savefig(args.output, dpi=100)
-    print(f"plot_studies: wrote {args.output}")
+    h5open.save_figure(fig, args.output, TOOL, dpi=100)
+    print(f"{TOOL}: wrote {args.output}")
 
 
 if __name__ == "__main__":

@@ -2,8 +2,10 @@
 # Usage a user meets before any run: seeds outside what /parameters records exactly are refused
 # with the range in plain digits; fitkin ebar refuses an e_bar outside [0, 1], each subcommand's
 # --help shows its own example, an unknown subcommand is named with the valid ones, --phi's
-# range is the same in the validator and in the theory.
+# range is the same in the validator and in the theory; the pipelines' plot scripts answer a
+# missing file, a missing output folder or the wrong kind of file with one line and exit 1.
 # usage: usage.sh BIN_DIR WORK_DIR PYTHON
+src=$(cd "$(dirname "$0")/../.." && pwd)
 source "$(dirname "$0")/common.sh"
 J="$bin/jetgen"; W="$bin/wallgen"; D="$bin/demrun"; M="$bin/meshstats"; S="$bin/scatter"; F="$bin/fitkin"
 
@@ -85,5 +87,48 @@ expect 1 "[0, 0.64)" "$F" theory --e 0.5 --phi 0.64
 expect 1 "[0, 0.64)" "$F" theory --e 0.5 --phi -0.1
 expect 0 "" "$F" theory --e 0.5 --phi 0,0.6399
 "$F" theory --help >help.txt; grep -qF '0.64]' help.txt && bad "fitkin theory --help gives --phi a closed range" || ok
+
+# --- pipelines/plot_*.py: one line and exit 1 on a missing file, folder, or kind of file --------
+"$J" --diameter 4 --length 3 --fill 0.8 --seed 7 -o jet.h5 && "$W" --diameter 5 --seed 4 -o wall.h5 \
+  && "$D" --jet jet.h5 --wall wall.h5 --t-end 12 --frame-dt 1 --mu 0.2 --virial --progress none -o traj.h5 \
+  && "$M" traj.h5 --tmin 1 --tmax 12 -o mesh.h5 2>/dev/null && "$S" traj.h5 -o scat.h5 \
+  && "$F" eos mesh.h5 -o eos.h5 && "$F" theory --e 0.75 --phi 0.1,0.3 > theory.tsv \
+  || { bad "cannot make the files to draw"; summary "cli usage"; exit 1; }
+"$py" - <<'PY' || bad "cannot write the accuracy table"
+cols = "case observable integrator dt_over_tc dt status value reference error noise cost_s run_wall_s".split()
+with open("accuracy.tsv", "w") as f:
+    f.write("\t".join(cols) + "\n")
+    for integ in ("ab2", "vv"):
+        for case, obs in (("collision", "e"), ("collision", "t_c"), ("elastic", "energy_drift"),
+                          ("jet", "psi0"), ("jet", "sigma_zz"), ("jet", "T_g")):
+            for x in (0.01, 0.02, 0.05):
+                f.write("\t".join(map(str, [case, obs, integ, x, x / 10, "ok", 1, 1, x * x, 1e-3, 10 / x, 10 / x])) + "\n")
+PY
+P="$src/pipelines"
+# script + the arguments of a good run (the input files first)
+declare -A good=(
+  [plot_mesh.py]="mesh.h5"
+  [plot_scene.py]="traj.h5"
+  [plot_scatter.py]="scat.h5"
+  [plot_fitkin.py]="eos eos.h5"
+  [plot_studies.py]="fields mesh.h5"
+  [plot_accuracy.py]="accuracy.tsv"
+)
+for script in "${!good[@]}"; do
+  read -ra args <<<"${good[$script]}"
+  expect 0 "" "$py" "$P/$script" "${args[@]}" -o out.png
+  [ -s out.png ] && ok || bad "$script drew nothing"
+  expect 1 "no such folder" "$py" "$P/$script" "${args[@]}" -o no-such-folder/out.png
+  missing=("${args[@]}"); missing[${#missing[@]}-1]=missing.h5
+  expect 1 "missing.h5" "$py" "$P/$script" "${missing[@]}" -o out.png
+done
+expect 1 "cannot write" "$py" "$P/plot_mesh.py" mesh.h5 -o out.nosuchformat
+expect 1 "not a trajectory" "$py" "$P/plot_scene.py" mesh.h5 -o out.png
+expect 1 "not a trajectory" "$py" "$P/plot_scene.py" eos.h5 -o out.png
+expect 0 "" "$py" "$P/plot_scene.py" jet.h5 wall.h5 -o out.png
+expect 1 "not a meshstats output" "$py" "$P/plot_mesh.py" traj.h5 -o out.png
+expect 1 "not a scatter output" "$py" "$P/plot_scatter.py" mesh.h5 -o out.png
+expect 1 "not a fitkin eos output" "$py" "$P/plot_fitkin.py" eos mesh.h5 -o out.png
+expect 1 "theory.tsv" "$py" "$P/plot_accuracy.py" theory.tsv -o out.png
 
 summary "cli usage"
