@@ -53,6 +53,12 @@ add_test(NAME "cli: faults" COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/faults.
          ${CMAKE_BINARY_DIR}/bin ${CMAKE_BINARY_DIR}/cli-faults ${GRANJET_PYTHON})
 set_tests_properties("cli: faults" PROPERTIES LABELS cli)
 
+# The tracked text files speak of the project alone (no work items, no first person singular,
+# no paths outside the repository); skipped (77) outside a git checkout.
+add_test(NAME "cli: words" COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/words.sh
+         ${CMAKE_BINARY_DIR}/bin ${CMAKE_BINARY_DIR}/cli-words ${GRANJET_PYTHON})
+set_tests_properties("cli: words" PROPERTIES LABELS cli SKIP_RETURN_CODE 77)
+
 # Seeded mutation fuzzing of every reader (tests/fuzz/fuzz_readers.py): exit 0 or 1 only, one
 # line on failure, no output left behind (-DGRANJET_FUZZ_MUTANTS=N for more or fewer mutants).
 set(GRANJET_FUZZ_MUTANTS 300 CACHE STRING "mutants of the fuzz test")
