@@ -1,4 +1,4 @@
-// Kinetic-theory formulas (lib/theory/kinetic.hpp, MODEL.md "Kinetic theory to compare with").
+// Kinetic-theory formulas (lib/theory/kinetic.hpp, docs/MODEL.md "Kinetic theory to compare with").
 #include <catch2/catch.hpp>
 
 #include <cmath>
@@ -18,9 +18,9 @@ struct Row {
 };
 }  // namespace
 
-// Reference values: ../shared/spec/THEORY_VALUES.md, the tables "e = 0.75 (frictionless case)"
-// and "e = 0.616 exactly", printed to 9 significant figures (so the 1e-8 relative tolerance is
-// about one unit in the last printed digit; we allow half a unit of the printed precision).
+// Reference values: testdata/THEORY_VALUES.md (an independent Python evaluation of docs/MODEL.md's
+// formulas), the tables "e = 0.75 (frictionless case)" and "e = 0.616 exactly", printed to 8
+// decimals: the check allows half a unit of the last one, or 1e-8 relative where that is looser.
 TEST_CASE("theory functions match THEORY_VALUES.md", "[theory]") {
   const Row e075[] = {
       {0.10, 1.30315501, 1.28306979, 0.23724698, 0.18591373, 0.95670025, 1.24279050, 1.45610425},
@@ -55,7 +55,7 @@ TEST_CASE("theory functions match THEORY_VALUES.md", "[theory]") {
       CHECK(near(pressure_ratio(r.phi, e), r.Z));
     }
   }
-  // THEORY_VALUES.md, first line and "Extra check values".
+  // testdata/THEORY_VALUES.md, the c* line and "Extra check values".
   CHECK(near(c_star(0.75), -0.0137990513));
   CHECK(near(c_star(0.616), 0.0395529469));
   CHECK(c_star(1.0) == 0.0);
@@ -100,7 +100,7 @@ TEST_CASE("eta_kin and the effective restitution coefficient", "[theory]") {
   CHECK(rel(eta_scale(4.0), 5.0 / 16.0 * std::sqrt(4.0 / kPi), 1e-14));
   CHECK(rel(eta_kin(0.3, 0.75, 2.0), eta_scale(2.0) * eta_star(0.3, 0.75), 1e-14));
   CHECK(rel(eta_kin(0.3, 0.75, 2.0, 4.0, 2.0), 5.0 / 64.0 * std::sqrt(8.0 / kPi) * eta_star(0.3, 0.75), 1e-14));
-  // MODEL.md and THEORY_VALUES.md: e_bar(0.75, 0.2) = 0.6158407.
+  // docs/MODEL.md and testdata/THEORY_VALUES.md: e_bar(0.75, 0.2) = 0.6158407.
   CHECK(std::abs(e_bar(0.75, 0.2) - 0.6158407) < 5e-8);
   CHECK(e_bar(0.8, 0.0) == 0.8);
   CHECK(effective_e(0.75, 0.0) == 0.75);
