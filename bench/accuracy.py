@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""The accuracy-cost study of issue 7: what the time step and the integrator cost, and buy.
+"""The accuracy-cost study: what the time step and the integrator cost, and buy.
 
 Sweeps dt from 0.005 t_c up to 0.99 of demrun's stability bound, for each integrator (ab2, vv),
 and measures against a fine-step reference (ab2 at a much smaller step):
@@ -22,7 +22,7 @@ noise = sqrt(2) x that (the spread of the difference of two runs).
 
 The binary collision is measured from demrun runs, not from a C++ program on lib/dem: that is the
 code a user runs (the same options, the same dt guard), it does not depend on lib/dem's internal
-API (which is being reworked), and it needs no frames during the contact. Each run holds K
+API, and it needs no frames during the contact. Each run holds K
 independent pairs (50 d apart) whose contacts start at K phases spread over one step, so the
 step-grid phase (which makes single-collision errors jump around) is averaged out. For a pair,
 the approach and the rebound are free flights, so the contact start t_in follows from the

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Compare two demrun builds on one thread, on a machine whose cores differ in speed from minute to
-# minute (README, "Performance"): A and B run at the same time, one per core (taskset), then again
-# with the cores swapped; the geometric mean of the two time ratios B/A cancels the cores' factors.
+# minute (docs/PERFORMANCE.md, "Why ratios, not times"): A and B run at the same time, one per
+# core (taskset), then again with the cores swapped; the geometric mean of the two time ratios
+# B/A cancels the cores' factors.
 # Prints one line per pair of runs and the median over PAIRS pairs. Not part of ctest.
 #
 #   bench/compare_builds.sh BIN_A BIN_B            # two demrun binaries (copies: the build changes)

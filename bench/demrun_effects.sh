@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Benchmark: what each effect costs in demrun, and how the cost scales with N (issue 7).
+# Benchmark: what each effect costs in demrun, and how the cost scales with N
+# (docs/PERFORMANCE.md has the latest figures).
 #   1. "only the effects a scene calls for": the standard scene (D_jet = 10 d, L = 200 d, fill 0.9,
 #      D_tar = 22 d) to T_EFFECTS (default 60), frictional (mu = 0.2) against frictionless (mu = 0),
 #      with and without --virial (frames every 1), and with the dormant crystal off (--wake-tol 0);

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Benchmark: demrun on the standard scene of MODEL.md (D_jet = 10 d, L = 200 d, fill 0.9, about
+# Benchmark: demrun on the standard scene of docs/MODEL.md (D_jet = 10 d, L = 200 d, fill 0.9, about
 # 20,500 grains, D_tar = 22 d, mu = 0.2, e = 0.75, dt = 0.02 t_c, to t = 250, jet seed 11),
 # on 1 and 2 threads. Prints one table: median wall time over REPEAT runs, grain-steps per second
 # (grains in flight summed over steps), the 2-thread speed-up measured in the same run, peak memory.

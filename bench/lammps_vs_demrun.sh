@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Side-by-side benchmark of issue 7: demrun against LAMMPS on MODEL.md's standard scene (D_jet = 10 d,
+# Side-by-side benchmark: demrun against LAMMPS on the standard scene of docs/MODEL.md (D_jet = 10 d,
 # L = 200 d, fill 0.9, jet seed 11, about 20,500 grains, D_tar = 22 d, mu = 0.2, e = 0.75,
 # dt = 0.002, STEPS steps, grains deleted once they leave the zone r > R_tar + 5 d or z < -5 d).
 # LAMMPS runs the project's own input, bench/lammps/in.standard (pair gran/hooke/history with the
@@ -13,8 +13,8 @@
 # process, for both programs), grain-steps per second (grains in flight summed over steps:
 # demrun's from /scattered, LAMMPS's from its thermo output), the speed ratio against LAMMPS on
 # one core (the median of the ratios within rounds), threads or MPI ranks, peak memory (max RSS;
-# the sum over MPI ranks) and per grain; then the issue's targets, and the scene check: grains scattered by each program
-# at common times (LAMMPS: fix evaporate's count; demrun: /scattered) and the kinetic energy in
+# the sum over MPI ranks) and per grain; then the speed and memory targets, and the scene check:
+# grains scattered by each program at common times (LAMMPS: fix evaporate's count; demrun: /scattered) and the kinetic energy in
 # flight, so a LAMMPS input that drifted from the scene shows.
 #
 # Installs LAMMPS (apt-get install lammps; openmpi-bin for mpirun) when `lmp` is missing.
@@ -60,7 +60,7 @@ fi
 lmp_version=$(grep -m1 "Large-scale Atomic" <<<"$lmp_help" | sed 's/^.*Simulator - /LAMMPS /' || true)
 lmp_version=${lmp_version:-LAMMPS}
 
-# The two cores of this machine can differ in speed for memory-heavy work (README, "Performance"),
+# The two cores of this machine can differ in speed for memory-heavy work (docs/PERFORMANCE.md),
 # and a two-thread run can be no faster than both cores' capacity together. So each round also
 # runs demrun's one-thread job alone on core 0, then alone on core 1 (taskset), and the table
 # gives that bound: with t0 and t1 the two times, both cores together would take 1 / (1/t0 + 1/t1)

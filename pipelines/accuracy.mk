@@ -1,4 +1,4 @@
-# pipelines/accuracy.mk: the accuracy-cost study of issue 7 (docs/ACCURACY.md). Included from
+# pipelines/accuracy.mk: the accuracy-cost study (docs/ACCURACY.md). Included from
 # Makefile.runs; uses its PYTHON, BIN, RUNS and its `build` target.
 #   accuracy        dt from 0.005 t_c up to demrun's stability bound, integrators ab2 and vv: e and
 #                   t_c of a binary collision, the energy drift of an elastic gas, psi0, sigma_zz and

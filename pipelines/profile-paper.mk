@@ -1,6 +1,6 @@
-# PROFILE=paper: the studies of MODEL.md at their full sizes (about 20,000 grains for the
+# PROFILE=paper: the studies of docs/MODEL.md at their full sizes (about 20,000 grains for the
 # near-target flow, ten seeds per point). Hours on 2 cores: the estimate is printed before it
-# starts, and the README gives a measured one. Run it with
+# starts, and docs/STUDIES.md ("Cost") gives a measured one. Run it with
 #   make -f Makefile.runs -j2 PROFILE=paper all
 # Any value can be set on the command line; an interrupted run resumes (make again).
 
@@ -38,7 +38,7 @@ V2_T_END      ?= $(V2_TMAX)
 V2_FRAME_DT   ?= 5
 
 # 3. the flow near the target: D_jet = 10 d, D_tar = 22 d, L = 200 d (20,500 grains at f = 0.90),
-#    e = 0.75, six fills, mu = 0.2 and 0, ten seeds; MODEL.md's steady window [t_imp + 50, t_imp + L - 30]
+#    e = 0.75, six fills, mu = 0.2 and 0, ten seeds; docs/MODEL.md's steady window [t_imp + 50, t_imp + L - 30]
 RHEO_JET      ?= 10
 RHEO_TARGET   ?= 22
 RHEO_LENGTH   ?= 200

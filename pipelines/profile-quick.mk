@@ -1,4 +1,4 @@
-# PROFILE=quick: every study of MODEL.md on small jets with few seeds, so that
+# PROFILE=quick: every study of docs/MODEL.md on small jets with few seeds, so that
 #   make -f Makefile.runs -j2 PROFILE=quick all
 # runs in a few minutes on 2 cores (CI's smoke test, the README's first command). Each value can be
 # set on the command line (make ... PSI0_SEEDS=4); pipelines/profile-paper.mk has the full sizes.
@@ -10,7 +10,7 @@ FLOAT32       ?=
 PROGRESS      ?= none
 CHECKPOINT_DT ?=
 
-# 1. psi0 against X = D_tar/D_jet, several e (MODEL.md: frictional, f = 0.90, D_jet = 4.5 d)
+# 1. psi0 against X = D_tar/D_jet, several e (docs/MODEL.md: frictional, f = 0.90, D_jet = 4.5 d)
 PSI0_JET      ?= 4.5
 PSI0_LENGTH   ?= 40
 PSI0_FILL     ?= 0.9
@@ -23,7 +23,7 @@ PSI0_TMAX     ?= 40
 PSI0_T_END    ?= $(PSI0_TMAX)
 PSI0_FRAME_DT ?= 5
 
-# 2. v2 against the eccentricity at a fixed cross-section area (MODEL.md: 16 d^2, f = 0.90, e = 0.75)
+# 2. v2 against the eccentricity at a fixed cross-section area (docs/MODEL.md: 16 d^2, f = 0.90, e = 0.75)
 V2_AREA       ?= 16
 V2_ASPECT     ?= 1 1.5 2 3
 V2_LENGTH     ?= 40
@@ -37,7 +37,7 @@ V2_TMAX       ?= 40
 V2_T_END      ?= $(V2_TMAX)
 V2_FRAME_DT   ?= 5
 
-# 3. the flow near the target for six fills, frictional and frictionless (MODEL.md: D_jet = 10 d,
+# 3. the flow near the target for six fills, frictional and frictionless (docs/MODEL.md: D_jet = 10 d,
 #    D_tar = 22 d, ~20,000 grains, ten seeds; here the same X = 2.2 at D_jet = 6 d)
 RHEO_JET      ?= 6
 RHEO_TARGET   ?= 13.2
@@ -51,7 +51,7 @@ RHEO_TMAX     ?= 45
 RHEO_T_END    ?= $(RHEO_TMAX)
 RHEO_FRAME_DT ?= 0.5
 
-# 4. strong friction (MODEL.md: mu = 1.0, the scene of study 3)
+# 4. strong friction (docs/MODEL.md: mu = 1.0, the scene of study 3)
 STRONG_MU     ?= 1.0
 STRONG_FILLS  ?= 0.30 0.90
 STRONG_SEEDS  ?= 2

@@ -1,4 +1,4 @@
-# pipelines/studies.mk: the studies of MODEL.md ("The studies a user runs with it"), from the jets to
+# pipelines/studies.mk: the studies of docs/MODEL.md ("The studies a user runs with it"), from the jets to
 # the figures, tables and one report per profile. Included by Makefile.runs (uses its PYTHON, BIN,
 # RUNS and its `build` target).
 #

@@ -9,7 +9,7 @@ The model, per demrun run (documented so that the estimate can be checked agains
 measured times):
 - grains N = fill * sqrt(2) * area * length (fcc with nearest-neighbour distance 1 d has sqrt(2)
   sites per d^3);
-- steps = t_end / dt, dt = 0.02 t_c with t_c from k_n = 498 and e (MODEL.md's defaults);
+- steps = t_end / dt, dt = 0.02 t_c with t_c from k_n = 498 and e (docs/MODEL.md's defaults);
 - a grain at height z above the target (gap 1 d) is in flight from t = 0 until it has hit the
   target (t = z) and left the zone (ZONE_RADIUS more at about u0): the grain-steps are
   N/dt * integral_0^t_end of the fraction still in flight;

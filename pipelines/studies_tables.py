@@ -15,7 +15,7 @@ yield     fitkin yield outputs   (mu, fill, ring): sigma_Y = sigma_rz + eta_kin 
 viscosity fitkin viscosity       (mu, fill, ring): eta* measured (study convention sigma_rz = -eta D_rz)
           outputs                and Garzo-Dufty's eta* at the same phi and e (or e_bar)
 
-The TSV has one header row and no comments (CONTRACT.md); the Markdown shows value ± s.e. Errors are
+The TSV has one header row and no comments (docs/FORMAT.md); the Markdown shows value ± s.e. Errors are
 standard errors over seeds (0 with one seed: the Markdown then shows the value alone).
 """
 import argparse
