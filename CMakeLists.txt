@@ -22,8 +22,8 @@ find_package(Threads REQUIRED)
 find_path(CLI11_INCLUDE CLI/CLI.hpp REQUIRED)
 
 add_compile_options(-Wall -Wextra -Wpedantic -Wshadow)
-# -mavx2: the same IEEE operations as SSE2, in three-operand VEX encoding (fewer register copies:
-# the force pass and the integration take ~0.92x the time here, docs/PERFORMANCE.md), and the
+# -mavx2: the same IEEE operations as SSE2, in three-operand VEX encoding (fewer register copies,
+# so a faster force pass and integration: docs/PERFORMANCE.md, "The pair list"), and the
 # contact loop's 3-vectors in one register each (dem/vec4.hpp, which needs AVX2's permutes); no
 # FMA, so results are bitwise those of the plain x86-64 build. Only where the build machine runs
 # AVX2 (the binaries then need it); -ffp-contract=off says so, should a later flag bring FMA in.

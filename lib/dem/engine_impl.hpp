@@ -140,9 +140,10 @@ class Engine final : public ForceEngine {
   // written to `listed` (in slot order; it needs room for k1 - k0 entries, each slot's written
   // at or before its own place), the others' flags cleared (a pair that was touching then has its flag cleared; its other slot
   // state is left as it is, no longer meaningful, System). A listed slot keeps its flag, which
-  // contact() reads. Returns how many were listed. (A branch per slot on the test, which ~1 slot
-  // in 9 passes at random, was mispredicted ~4,000 times per step; on AVX2 four slots are tested
-  // at once.) The distance is that of contact(): r2 = dot(r_ij, r_ij), r_ij = x_i - x_j.
+  // contact() reads. Returns how many were listed. (No branch on the test, which few slots pass,
+  // at random: a branch would be mispredicted often, docs/PERFORMANCE.md "The pair list"; on
+  // AVX2 four slots are tested at once.) The distance is that of contact(): r2 = dot(r_ij, r_ij),
+  // r_ij = x_i - x_j.
   static std::int32_t list_near(const View& s, const std::int32_t* row_of, std::int32_t k0, std::int32_t k1,
                                 std::int32_t* listed) {
     std::int32_t n_near = 0;
@@ -246,8 +247,8 @@ class Engine final : public ForceEngine {
   // Integrate), so no separate pass over the awake particles is needed here.
   //
   // The slots within contact distance (list_near over all of them) are visited in one loop over
-  // all rows, each slot's row read from row_of_ (rows are short, ~4 slots, and a loop per row
-  // paid a mispredicted exit for each): i's own sum is kept in own_ (its storage zero between
+  // all rows, each slot's row read from row_of_ (rows are short, and a loop per row pays a
+  // mispredicted exit for each): i's own sum is kept in own_ (its storage zero between
   // passes) and finished after the loop, a_i = (own + reverse) / m in the same order of
   // additions as a loop per row.
   void pairs_serial(System& sys, double dt) {
@@ -467,9 +468,8 @@ class Engine final : public ForceEngine {
   }
   // A wait spins, and after kSpins turns also yields its core at each turn: the thread waited
   // for may then be off its core (more threads than cores, or another program running), and a
-  // wait that only spun would hold the core it needs. (With a busy process on the other core,
-  // two threads took 2.4-2.5 s from t = 100 to 105 of the standard scene spinning only, 2.0-2.2 s
-  // so.) The waits of a run on free cores end well before that.
+  // wait that only spun would hold the core it needs (docs/PERFORMANCE.md, "The thread split").
+  // The waits of a run on free cores end well before that.
   static constexpr int kSpins = 1 << 14;
   static void await(const Flag& f, std::int64_t pass, std::int64_t need) {
     for (int turn = 0; f.done.load(std::memory_order_acquire) < ((pass << 32) | need);) {
@@ -528,8 +528,8 @@ class Engine final : public ForceEngine {
           }
           report(ready[ch], pass, 0);
           // In two pieces: first what the other ranges wait for, then the rest. (Each piece
-          // costs a search of the runs and splits one: in blocks of 256 entries, the
-          // integration took 5-20 % longer, steps alternating between the two in one run.)
+          // costs a search of the runs and splits one, so two pieces beat blocks:
+          // docs/PERFORMANCE.md, "The thread split".)
           const auto m_first = std::min(rows[ch] + first_need[ch], rows[ch + 1]);
           if (m_first > rows[ch]) {
             work->integrate(rows[ch], m_first, me);
@@ -586,9 +586,9 @@ class Engine final : public ForceEngine {
       if (work) work->dormant(me, team);
       // The links, on the wall's new state, by the first thread done with its pair passes: the
       // other one is then still in its pass, which a gather may need. (Done before the thread's
-      // pass by range 0's thread, which integrates the wall, the links made the other thread's
-      // gather wait for range 0's pass, 5-10e3 cycles a step, on the standard scene.) The first
-      // to take them in this call finds a number from an earlier call there.
+      // pass by range 0's thread, which integrates the wall, the links would make the other
+      // thread's gather wait for range 0's pass: docs/PERFORMANCE.md, "The thread split".) The
+      // first to take them in this call finds a number from an earlier call there.
       if (links_taken.done.exchange(call, std::memory_order_relaxed) < call) {
         if (work) await(ready[chunks], pass, 1);
         for (std::int64_t k = 0; k < n_links; ++k) link_force(sys, k);
@@ -596,8 +596,8 @@ class Engine final : public ForceEngine {
       }
       // The gather, no barrier before it: each range waits for the pair passes it reads
       // (Split::gather_waits), which every thread runs before any gather of its own. A barrier
-      // made each thread wait for the slower one twice a step, before and after the gather
-      // (~30e3 cycles a step in all, over 10 % of the region, on the standard scene). Every
+      // would make each thread wait for the slower one twice a step, before and after the gather
+      // (docs/PERFORMANCE.md, "The thread split"). Every
       // touching slot of those passes holds its force then (the others hold nothing meaningful:
       // skipped, which is bitwise the same as adding the zeros they stand for).
       for (int ch = me; ch < chunks; ch += team) {

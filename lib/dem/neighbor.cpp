@@ -166,7 +166,7 @@ PairList build_cell_list(const Eigen::Matrix3Xd& x, const std::vector<std::int32
   // whichever of the two is first (d and -d square alike).
   // The members in cell order are split into one contiguous range per thread, each writing its
   // pairs into its own buffer. The positions are first copied in cell order (`sorted_x`), so that
-  // the candidates' are read in sequence (0.8x the search's time, one thread).
+  // the candidates' are read in sequence, which is faster (docs/PERFORMANCE.md, "The pair list").
   const auto ng32 = static_cast<std::int32_t>(n_grains);
   const double c2 = cutoff * cutoff;
   const auto n_sorted = static_cast<std::int64_t>(members.size());

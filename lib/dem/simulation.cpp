@@ -58,39 +58,36 @@ Simulation::Simulation(const DemParams::Resolved& params, const ParticleSet& gra
 }
 
 // --- The dormant crystal -------------------------------------------------------------------------
-// MODEL.md's jet starts as a crystal whose grains all move at u0 and do not touch. Until a
+// The jet (docs/MODEL.md) starts as a crystal whose grains all move at u0 and do not touch. Until a
 // disturbance reaches them they move rigidly: no contact force, no change of velocity. The
-// disturbance from the impact runs up the crystal as sound and decays there exponentially (in the
-// standard scene, at t = 50, velocity deviations of 1e-2 u0 at 20 d above the target, 1e-4 at
-// 40 d, 1e-8 at 70 d). Such grains are "dormant": they leave the pair list and the force loop and
-// are moved by x += dt u0 (what the integrators give them bitwise: a = 0, v = v_prev = u0).
-// Those steps are only counted, and applied when the positions are read (system(), a wake, the
-// exit test near dormant_exit_): repeat_add gives k additions at once, bitwise the loop.
+// disturbance from the impact runs up the crystal as sound and decays there exponentially
+// (docs/PERFORMANCE.md, "The dormant crystal", has it measured). Such grains are "dormant": they
+// leave the pair list and the force loop and are moved by x += dt u0 (what the integrators give
+// them bitwise: a = 0, v = v_prev = u0). Those steps are only counted, and applied when the
+// positions are read (system(), a wake, the exit test near dormant_exit_): repeat_add gives k
+// additions at once, bitwise the loop.
 //
 // Along the upstream direction h = x . (-u0/|u0|), dormant grains all lie beyond a cut h_cut,
 // which moves with them. Each step the front h_F is the largest h of an awake particle that is
-// disturbed: a wall particle, or a grain whose velocity differs from u0 by more than wake_tol |u0|
-// in some component. When the front comes within wake_margin / 2 of the cut, every dormant grain
-// below h_F + wake_margin wakes (with v_prev = u0, a_prev = 0, as if it had been computed all
-// along) and the pair list is rebuilt. A disturbance advances by less than a grain diameter per
-// step (a contact needs a distance below d), so a disturbed grain never comes within d of a
+// disturbed: a wall particle, or a grain whose velocity differs from u0 by more than wake_tol
+// |u0| in some component. When the front comes within wake_margin / 2 of the cut, every dormant
+// grain below h_F + wake_margin wakes (with v_prev = u0, a_prev = 0, as if it had been computed
+// all along) and the pair list is rebuilt. A disturbance advances by less than a grain diameter
+// per step (a contact needs a distance below d), so a disturbed grain never comes within d of a
 // dormant one. What this leaves out: the contact forces between the awake crystal ahead of the
 // front and the dormant grains, which come only from disturbances below wake_tol. Over the time
-// the cut waits, though, the awake grains below it (slower by up to wake_tol) are run into by the
-// rigid crystal: the overlap grows to ~1e-3 d in the standard scene, and released at once it
-// would be a pulse far above wake_tol. So a wake moves the woken and the dormant grains back
-// along the jet, rigidly, until every overlap of a woken grain with the grains awake before is
-// down to what wake_tol allows (wake()). wake_tol = 0 turns it all off; gravity (a != 0) and
-// grains that touch or move at other velocities never sleep.
+// the cut waits, though, the awake grains below it (slower by up to wake_tol) are run into by
+// the rigid crystal: the overlap grows, and released at once it would be a pulse far above
+// wake_tol. So a wake moves the woken and the dormant grains back along the jet, rigidly, until
+// every overlap of a woken grain with the grains awake before is down to what wake_tol allows
+// (wake()). wake_tol = 0 turns it all off; gravity (a != 0) and grains that touch or move at
+// other velocities never sleep.
 //
 // The default wake_tol = 1e-4 leaves out velocity deviations below 1e-4 u0 in the incoming
 // crystal (kinetic energy below 1e-8 of the jet's, temperatures below 1e-8 u0^2 where the flow
-// near the target has 1e-2). On the standard scene psi0, T_g, sigma_zz and phi near the target
-// differ from the computed run (wake_tol = 0) by no more than runs at 1e-8 and 1e-6 do, which
-// differ from it by chaos alone (README, "Performance"); 1e-3 starts to show (phi at the axis
-// +2 %, T_g -5 %). The cost: to t = 60, 1e-8 computes 48 % of the grain-steps in flight, 1e-4
-// 33 %; over the whole run 1e-8 takes 1.28x the time. In the steady state ~4,200 awake grains
-// are within 15 d of the target and 2,000-4,000 in the disturbed crystal above.
+// near the target has 1e-2): the largest tolerance whose observables near the target stay within
+// the chaos between runs that differ in round-off only (docs/PERFORMANCE.md, "The dormant
+// crystal", has the measurements).
 
 void Simulation::init_wake() {
   const Eigen::Index ng = s_.n_grains;
@@ -196,8 +193,8 @@ void Simulation::wake(double h_front) {
   // The crystal was moved rigidly, the awake grains below the cut a little slower (by up to
   // wake_tol): the dormant crystal has run into them, and the grains woken now overlap those
   // awake before. Released, the overlap would send a pulse of about overlap x sqrt(2 k_n / m)
-  // up the crystal (0.07 u0 for the 2e-3 d seen in the standard scene), which woke the next
-  // ~20 d at once and left the crystal far looser than computed (docs/PERFORMANCE.md). So
+  // up the crystal, far above the tolerance, which wakes the crystal ahead at once and leaves it
+  // looser than computed (docs/PERFORMANCE.md, "The dormant crystal"). So
   // the woken and the dormant grains move back along the jet, rigidly, by the least distance
   // that brings every such overlap down to what the tolerance allows, wake_overlap(): released,
   // that gives a pair a relative velocity of at most wake_tol |u0|. (The move stands for the
