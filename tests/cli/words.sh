@@ -25,17 +25,17 @@ WORDS_PATTERNS=$(printf '%s\n' \
 
 hits=$(cd "$root" && git ls-files -z | perl -0 -ne '
   BEGIN { @pat = map { qr/$_/i } grep { length } split /\n/, $ENV{WORDS_PATTERNS}; }
-  chomp; my $file = $_;
+  chomp; $file = $_;
   next unless -f $file && !-l $file && -T $file;   # text files only
-  open(my $fh, "<", $file) or next;
+  open(FH, "<", $file) or next;
   local $/ = "\n";
-  while (my $line = <$fh>) {
-    (my $text = $line) =~ s/Catch::Session//g;
-    for my $p (@pat) {
+  while (defined($line = <FH>)) {
+    ($text = $line) =~ s/Catch::Session//g;
+    for $p (@pat) {
       if ($text =~ $p) { chomp $line; print "$file:$.: $line\n"; last; }
     }
   }
-  close $fh;')
+  close FH;')
 
 if [ -z "$hits" ]; then
   ok
@@ -48,12 +48,12 @@ fi
 probe=$(printf '%s\n' "a ${s}ion of work" "see ${i}ue 12" "a ${h}er did it" "${m}y notes" \
   "${up}/shared/spec" | perl -ne '
   BEGIN { @pat = map { qr/$_/i } grep { length } split /\n/, $ENV{WORDS_PATTERNS}; }
-  for my $p (@pat) { if ($_ =~ $p) { $n++; last; } } END { print $n + 0; }')
+  for $p (@pat) { if ($_ =~ $p) { $n++; last; } } END { print $n + 0; }')
 [ "$probe" = 5 ] && ok || bad "the patterns catch $probe of 5 probe lines"
 allowed=$(printf '%s\n' "Catch::Session().run()" "a ${h}er function" "myfile, dummy, ${i}ues" \
   | perl -ne '
   BEGIN { @pat = map { qr/$_/i } grep { length } split /\n/, $ENV{WORDS_PATTERNS}; }
-  s/Catch::Session//g; for my $p (@pat) { if ($_ =~ $p) { $n++; last; } } END { print $n + 0; }')
+  s/Catch::Session//g; for $p (@pat) { if ($_ =~ $p) { $n++; last; } } END { print $n + 0; }')
 [ "$allowed" = 0 ] && ok || bad "the patterns flag $allowed of 3 allowed lines"
 
 summary words
