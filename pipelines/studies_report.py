@@ -25,23 +25,23 @@ TOOLS = ("jetgen", "wallgen", "demrun", "meshstats", "scatter", "fitkin")
 
 STUDIES = [
     ("psi0", "1. Scattering angle psi0 against X = D_tar/D_jet",
-     "MODEL.md study 1: frictional jets (f = PSI0_FILL, D_jet = PSI0_JET d) on targets X = PSI0_X, for "
+     "docs/MODEL.md study 1: frictional jets (f = PSI0_FILL, D_jet = PSI0_JET d) on targets X = PSI0_X, for "
      "e = PSI0_E; psi0 = atan2(<v_r>, <-v_z>) of the grains scattered in the window, fitted with "
      "psi0 = sqrt(C0'^2 (1 - exp(-C1^2 X^2/C0'^2))) + C2 per e (fitkin psi0: weighted by 1/sem^2).",
      ["psi0.png"] + ["scatter-e*.png"], ["psi0.md", "psi0-fit.md"], "scatter.h5"),
     ("v2", "2. Elliptic flow v2 against the eccentricity",
-     "MODEL.md study 2: elliptical jets of area V2_AREA d^2, aspect l = V2_ASPECT (long axis x), "
+     "docs/MODEL.md study 2: elliptical jets of area V2_AREA d^2, aspect l = V2_ASPECT (long axis x), "
      "eps = (l^2-1)/(l^2+1), on a target of V2_TARGET d; v_n = <cos n phi> of the velocity azimuth "
      "from the short axis y, over the grains scattered in the window (v_0 = 1 normalisation).",
      ["v2.png", "dNdphi.png"], ["v2.md"], "scatter.h5"),
     ("rheology", "3. The flow near the target",
-     "MODEL.md study 3: D_jet = RHEO_JET d, D_tar = RHEO_TARGET d, L = RHEO_LENGTH d, e = RHEO_E, fills "
+     "docs/MODEL.md study 3: D_jet = RHEO_JET d, D_tar = RHEO_TARGET d, L = RHEO_LENGTH d, e = RHEO_E, fills "
      "RHEO_FILLS, mu = RHEO_MUS; meshstats over the window on rings of R_tar/5 at 0 < z < 5 d; fitkin "
      "compares with kinetic theory at e (mu = 0) or e_bar = e - (pi/2) mu + (9/2) mu^2 (mu > 0).",
      ["stress.png", "ratio.png", "mu*.eos.png", "vdf.png", "mu*.viscosity.png", "mu*.yield.png", "fields.png"],
      ["flatness.md", "viscosity.md", "yield.md"], "mesh.h5"),
     ("strong-friction", "4. Strong friction (mu = STRONG_MU)",
-     "MODEL.md study 4: the scene of study 3 at mu = STRONG_MU, fills STRONG_FILLS: flatness and the "
+     "docs/MODEL.md study 4: the scene of study 3 at mu = STRONG_MU, fills STRONG_FILLS: flatness and the "
      "rotational temperature R/T_g. (fitkin's e_bar expansion is not valid at mu = 1: no theory here.)",
      ["strong.png", "../friction.png"], ["strong.md"], "mesh.h5"),
 ]
@@ -180,7 +180,7 @@ def main():
           "one given there) in the make run that wrote this report. What made each result is in its file's "
           "`/parameters`, shown per study below.", "", "| name | value |", "|---|---|"]
     L += [f"| `{k}` | {v or '(none)'} |" for k, v in sorted(S.items())]
-    L += ["", "Choices MODEL.md leaves open, as used here:",
+    L += ["", "Choices docs/MODEL.md leaves open, as used here:",
           f"- scattering window (psi0): grains scattered at `PSI0_TMIN = {S.get('PSI0_TMIN')}` <= t <= "
           f"`PSI0_TMAX = {S.get('PSI0_TMAX')}` (d/u0; first impact at t = 1, the gap); runs end at "
           f"`PSI0_T_END = {S.get('PSI0_T_END')}`; v2 the same with `V2_TMIN/V2_TMAX = {S.get('V2_TMIN')}/{S.get('V2_TMAX')}`;",

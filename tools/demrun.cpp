@@ -1,4 +1,4 @@
-// demrun: the DEM run (MODEL.md: contact law, tethered wall, AB2), jet + wall -> trajectory.
+// demrun: the DEM run (docs/MODEL.md: contact law, tethered wall, AB2), jet + wall -> trajectory.
 #include <set>
 
 #include "cli/cli.hpp"
@@ -26,7 +26,7 @@ int main(int argc, char** argv) {
       "normal contacts (unclipped), Cundall-Strack friction with spin when --mu > 0, tethered "
       "and linked wall particles, second-order Adams-Bashforth (or velocity Verlet). Grains "
       "that leave the interaction zone (R_tar + --margin-r from the axis, or below -margin-z) "
-      "are recorded in /scattered and leave the run. Units: d, m, u0; defaults of MODEL.md.",
+      "are recorded in /scattered and leave the run. Units: d, m, u0; defaults of docs/MODEL.md.",
       "demrun --jet jet.h5 --wall wall.h5 --t-end 100 --virial -o traj.h5"};
   CLI::App* app_ = nullptr;
   auto setup = [&](CLI::App& app) {
@@ -50,7 +50,7 @@ int main(int argc, char** argv) {
     o_eta_t = app.add_option("--eta-t", eta_t, "tangential dashpot [m u0/d] (default 0.5 eta_n)")->check(non_negative());
     app.add_option("--kp", o.params.kp, "wall tether and link spring [m u0^2/d^2]")->check(non_negative())->capture_default_str();
     o_eta_p = app.add_option("--eta-p", eta_p, "wall tether and link dashpot [m u0/d] (default 5 eta_n)")->check(non_negative());
-    app.add_flag("--clip", o.params.clip, "clip the normal force at zero (MODEL.md: off)");
+    app.add_flag("--clip", o.params.clip, "clip the normal force at zero (docs/MODEL.md: off)");
     o_gravity = app.add_option("--gravity", gravity, "gravity on the grains, 3 components [u0^2/d]")->expected(3)->check(finite());
     app.add_option("--integrator", integrator, "ab2 (Adams-Bashforth 2, the default) or vv (velocity Verlet)")
         ->check(CLI::IsMember({"ab2", "vv"}))->capture_default_str();

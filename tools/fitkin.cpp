@@ -1,4 +1,4 @@
-// fitkin: kinetic theory and fits (MODEL.md, "Kinetic theory to compare with (fitkin)").
+// fitkin: kinetic theory and fits (docs/MODEL.md, "Kinetic theory to compare with (fitkin)").
 //   fitkin theory --e E --phi LIST        table of chi, P/(nT), eta* (TSV on stdout)
 //   fitkin ebar --e E --mu M [--full [--beta0 B]]   e_bar = e - (pi/2) mu + (9/2) mu^2, or the
 //                                         full Jenkins-Zhang value
@@ -31,7 +31,7 @@ int main(int argc, char** argv) {
   auto setup = [&](CLI::App& app) {
     app.require_subcommand(1);
     c_theory = app.add_subcommand("theory", "print chi, P/(nT) = 1 + 2 phi (1+e) chi and eta* "
-                                            "(Garzo-Dufty, MODEL.md) at each phi, as TSV on stdout");
+                                            "(Garzo-Dufty, docs/MODEL.md) at each phi, as TSV on stdout");
     c_theory->add_option("--e", theory.e, "normal restitution coefficient")
         ->required()->check(gj::cli::in_range(0, 1));
     c_theory->add_option("--phi", theory.phi, "packing fractions, comma-separated, in [0, 0.64)")
@@ -42,7 +42,7 @@ int main(int argc, char** argv) {
         "ebar",
         "print the effective restitution coefficient of frictional grains (Jenkins & Zhang 2002, "
         "Phys. Fluids 14, 1228). By default the small-friction expansion "
-        "e_bar = e - (pi/2) mu + (9/2) mu^2 that the comparisons use (MODEL.md). With --full the "
+        "e_bar = e - (pi/2) mu + (9/2) mu^2 that the comparisons use (docs/MODEL.md). With --full the "
         "full expression: mu0 = 7 (1+e) mu / (2 (1+beta0)), q = pi/2 - atan(mu0), "
         "a1 = (mu/mu0)[2 mu0 q + 2 mu0^2/(1+mu0^2) (1 - 2 mu/mu0)], "
         "a2 = (5/2)(mu/mu0)[mu0 q + (mu0^2 - mu0^4)/(1+mu0^2)^2], b1 = mu^2/(1+mu0^2), "

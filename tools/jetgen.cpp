@@ -1,4 +1,4 @@
-// jetgen: build the incoming fcc jet with vacancies (MODEL.md, Scene) and write it as H5MD.
+// jetgen: build the incoming fcc jet with vacancies (docs/MODEL.md, Scene) and write it as H5MD.
 #include "cli/cli.hpp"
 #include "io/atomic.hpp"
 #include "scene/jet.hpp"

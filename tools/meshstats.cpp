@@ -1,4 +1,4 @@
-// meshstats: the flow fields near the target from demrun trajectories (MODEL.md, "Where the flow
+// meshstats: the flow fields near the target from demrun trajectories (docs/MODEL.md, "Where the flow
 // is measured"), pooled over a time window and seeds, with standard errors over seeds.
 #include "analysis/meshstats.hpp"
 #include "cli/cli.hpp"

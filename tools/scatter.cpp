@@ -1,5 +1,5 @@
 // scatter: scattering angle psi0, single-grain angles psi and the azimuthal anisotropy v_n of
-// the grains thrown off the target (MODEL.md, Scattering), pooled over seeds of one scene.
+// the grains thrown off the target (docs/MODEL.md, Scattering), pooled over seeds of one scene.
 // v_n is normalised as v_n = <cos n phi> (v_0 = 1), not 2 <cos n phi>; phi is the azimuth of
 // the grain's velocity from the y axis. Standard errors are over seeds (0 with one seed).
 #include "analysis/scatter.hpp"

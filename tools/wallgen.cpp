@@ -1,4 +1,4 @@
-// wallgen: build the bumpy target, a tethered triangular layer of wall particles (MODEL.md).
+// wallgen: build the bumpy target, a tethered triangular layer of wall particles (docs/MODEL.md).
 #include "cli/cli.hpp"
 #include "io/atomic.hpp"
 #include "scene/wall.hpp"

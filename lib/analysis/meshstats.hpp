@@ -1,5 +1,5 @@
 #pragma once
-// meshstats: the flow fields near the target (MODEL.md, "Where the flow is measured"), pooled
+// meshstats: the flow fields near the target (docs/MODEL.md, "Where the flow is measured"), pooled
 // over a time window and over independent runs (seeds), with standard errors over seeds.
 //
 // The mesh (a cylindrical RZ coarse-graining with box kernels, like MercuryDPM's CG in RZ):
@@ -79,7 +79,7 @@ struct MeshStatsSpec {
   void validate() const;  // ranges; InputError / UsageError
 };
 
-// MODEL.md's steady window: [t_imp + 50, t_imp + L/u0 - 30], t_imp = gap / speed (first
+// docs/MODEL.md's steady window: [t_imp + 50, t_imp + L/u0 - 30], t_imp = gap / speed (first
 // contact), L = length, u0 = speed, all from /parameters/jetgen. Throws InputError (asking for
 // --tmin/--tmax) when the parameters are missing or the window is empty.
 TimeWindow default_window(const io::InputFile& in);

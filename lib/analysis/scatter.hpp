@@ -1,6 +1,6 @@
 #pragma once
 // scatter: the angular distribution of the grains a jet throws off the target
-// (MODEL.md, "Scattering"), from the /scattered records of one or more demrun trajectories
+// (docs/MODEL.md, "Scattering"), from the /scattered records of one or more demrun trajectories
 // (independent seeds of one scene).
 //
 // Per grain (velocity v at the moment it scattered, position x there):
@@ -19,7 +19,7 @@
 //         coefficient 2 <cos n phi> of the series written without that factor 2.
 // The reported values are the pooled ones (every grain weighs the same); their standard
 // errors (`*_sem`) are over seeds: the sample standard deviation of the per-seed values over
-// sqrt(S) (zero with one seed, as CONTRACT.md wants). Grain-level errors of the pooled values
+// sqrt(S) (zero with one seed, as docs/FORMAT.md wants). Grain-level errors of the pooled values
 // (`*_sem_grains`: std / sqrt(N) for v_n and psi_mean, the delta method for psi0) are written
 // beside them, useful with a single seed.
 #include <array>

@@ -1,6 +1,6 @@
 #pragma once
 // The frame loop every analysis tool shares (STYLE.md point 7): open each demrun trajectory,
-// validate its layout (CONTRACT.md, Files: H5MD) before any work, then stream the frames of a
+// validate its layout (docs/FORMAT.md, Files: H5MD) before any work, then stream the frames of a
 // time window one at a time. Memory is O(N): one frame's positions, velocities, spins, virials
 // and states are held at once, whatever the number of frames or inputs.
 //

@@ -1,7 +1,7 @@
 #pragma once
 // Parameters: an ordered list of named values (integers, reals, strings, real vectors).
-// Each tool writes the effective values it used to /parameters/<tool> (CONTRACT.md), so every
-// number in a file can be traced back to them. Lengths are in d, times in d/u0 (MODEL.md, Units).
+// Each tool writes the effective values it used to /parameters/<tool> (docs/FORMAT.md), so every
+// number in a file can be traced back to them. Lengths are in d, times in d/u0 (docs/MODEL.md, Units).
 #include <cstdint>
 #include <optional>
 #include <string>
@@ -39,7 +39,7 @@ class Parameters {
   std::vector<std::pair<std::string, ParamValue>> entries_;
 };
 
-// The reduced units of MODEL.md; every file records them in /parameters/units.
+// The reduced units of docs/MODEL.md; every file records them in /parameters/units.
 struct Units {
   double d = 1.0;   // grain diameter
   double m = 1.0;   // grain mass

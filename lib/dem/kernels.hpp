@@ -1,5 +1,5 @@
 #pragma once
-// Contact and wall kernels (MODEL.md, "Contact law" and "Scene"): small value types with their
+// Contact and wall kernels (docs/MODEL.md, "Contact law" and "Scene"): small value types with their
 // parameters precomputed and static capability flags, pure functions of (parameters, geometry)
 // returning forces. One kernel per law, used by grain-grain and grain-wall contacts alike.
 // Units: d, m, u0 (forces in m u0^2/d, lengths in d).

@@ -152,7 +152,7 @@ DemParams::Resolved DemParams::resolve(bool has_wall) const {
   check(wake_margin, wake_margin >= 2.5 && wake_margin <= 1e3, "--wake-margin", "must be in [2.5, 1000] d");
   r.wake_margin = wake_margin;
   r.dt_max = stability_bound(integrator, r.kn, r.eta_n, r.kp, r.eta_p, has_wall);
-  // MODEL.md's default 0.02 t_c, unless that is above the bound (strong dashpots, e.g. e = 0.1,
+  // docs/MODEL.md's default 0.02 t_c, unless that is above the bound (strong dashpots, e.g. e = 0.1,
   // make the wall's overdamped mode the stiffest): then half the bound.
   const bool study_default_stable = 0.02 * r.t_c <= r.dt_max;
   r.dt = dt.value_or(study_default_stable ? 0.02 * r.t_c : 0.5 * r.dt_max);

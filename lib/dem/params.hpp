@@ -1,5 +1,5 @@
 #pragma once
-// demrun's physical and numerical parameters (MODEL.md, "Contact law", "Time integration"),
+// demrun's physical and numerical parameters (docs/MODEL.md, "Contact law", "Time integration"),
 // with the derived restitution coefficient, contact time and stability bound of the time step.
 #include <optional>
 #include <string>
@@ -26,7 +26,7 @@ struct DemParams {
   std::optional<double> kt;             // tangential spring, default 0.2 kn
   std::optional<double> eta_t;          // tangential dashpot, default 0.5 eta_n
   double mu = 0.2;                      // Coulomb friction; 0: no tangential force, no spin
-  bool clip = false;                    // clip the normal force at zero (off in MODEL.md)
+  bool clip = false;                    // clip the normal force at zero (off in docs/MODEL.md)
   // Wall tethers and links.
   double kp = 10.0;                     // [m u0^2 / d^2]
   std::optional<double> eta_p;          // default 5 eta_n

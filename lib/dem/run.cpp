@@ -460,9 +460,8 @@ void run_demrun(const RunOptions& opt, const io::Provenance& prov) {
   const Progress::Mode pmode = Progress::parse(opt.progress);
   cli::set_threads(opt.threads);
   // More threads than cores: a thread waiting for another's part of a step spins on its core
-  // (for 16,384 turns before it yields it at each turn: Engine::await), holding it from the
-  // thread it waits for, so such a run is slower, not faster (t = 100 to 103 of the standard
-  // scene: 0.84-0.94 s on three threads against 0.46-0.49 s on two, on 2 cores).
+  // before it yields (Engine::await), holding it from the thread it waits for, so such a run is
+  // slower, not faster (docs/PERFORMANCE.md, "The thread split").
   if (const int cores = cli::cores(); opt.threads > cores)
     std::fprintf(stderr,
                  "%s: note: --threads %d is more than the %d cores here; the threads wait for each other "

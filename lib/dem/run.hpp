@@ -1,5 +1,5 @@
 #pragma once
-// demrun: read a jet (and a wall), run the DEM, write the trajectory (CONTRACT.md).
+// demrun: read a jet (and a wall), run the DEM, write the trajectory (docs/FORMAT.md).
 #include <optional>
 #include <string>
 

@@ -3,7 +3,7 @@
 // scattering and the guards. No I/O here (lib/dem/run.cpp writes files), so tests drive it
 // directly: two grains, a lattice, a jet.
 //
-// Integrators (MODEL.md, "Time integration"), applied to grains in flight and wall particles:
+// Integrators (docs/MODEL.md, "Time integration"), applied to grains in flight and wall particles:
 //  ab2  v(t+dt) = v + dt (3/2 a(t) - 1/2 a(t-dt)),  x(t+dt) = x + dt (3/2 v(t) - 1/2 v(t-dt)),
 //       w likewise with the angular acceleration; the first step is explicit Euler.
 //  vv   velocity Verlet: v' = v + dt/2 a(t); x += dt v'; a(t+dt) from (x, v'); v = v' + dt/2 a.
@@ -23,7 +23,7 @@
 
 namespace gj::dem {
 
-// The interaction zone (MODEL.md, "Scattering"): a grain scatters when its distance from the
+// The interaction zone (docs/MODEL.md, "Scattering"): a grain scatters when its distance from the
 // axis exceeds `radius` or its centre falls below `z_min`.
 struct Zone {
   double radius = std::numeric_limits<double>::infinity();
@@ -54,7 +54,7 @@ class Simulation {
 
   void step();
   // A step shares its work among the threads only when each gets at least this many listed pairs;
-  // below, one thread is faster (the standard scene's tail, README "Performance"). Either way the
+  // below, one thread is faster (the standard scene's tail: docs/PERFORMANCE.md). Either way the
   // results are bitwise the same; tests set 0 to take the several-thread path at any size.
   static constexpr std::size_t kMinPairsPerThread = 5000;
   void set_min_pairs_per_thread(std::size_t pairs) { min_pairs_per_thread_ = pairs; }

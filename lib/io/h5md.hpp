@@ -1,5 +1,5 @@
 #pragma once
-// H5MD 1.1 files as CONTRACT.md fixes them: atomic output files with /h5md metadata and
+// H5MD 1.1 files as docs/FORMAT.md fixes them: atomic output files with /h5md metadata and
 // /parameters provenance, time-dependent elements (step, time, value) and particle groups,
 // and input files that are checked (HDF5, H5MD, complete = 1) before anything is read.
 #include <cstdint>

@@ -1,5 +1,5 @@
 #pragma once
-// TSV tables as CONTRACT.md fixes them: one header row of column names on the first line,
+// TSV tables as docs/FORMAT.md fixes them: one header row of column names on the first line,
 // tab-separated, no comment lines. A TsvFile is written like an OutputFile: under a temporary
 // name in the final folder, renamed into place by commit(), removed if never committed.
 #include <string>

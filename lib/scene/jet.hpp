@@ -1,5 +1,5 @@
 #pragma once
-// The incoming jet (MODEL.md, Scene): an fcc crystal with cube axes along x, y, z and
+// The incoming jet (docs/MODEL.md, Scene): an fcc crystal with cube axes along x, y, z and
 // nearest-neighbour distance d (lattice constant a = sqrt(2) d), cut to a circular or elliptical
 // cross-section and a length, with exactly round((1 - f) N_sites) sites removed at random
 // (seeded), so that phi0 = f * phi_fcc. Grains move at (0, 0, -speed); the lowest grain surface

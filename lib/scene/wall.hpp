@@ -1,5 +1,5 @@
 #pragma once
-// The target (MODEL.md, Scene): one layer of wall particles (diameter d, mass m) on a triangular
+// The target (docs/MODEL.md, Scene): one layer of wall particles (diameter d, mass m) on a triangular
 // lattice of spacing s, centres inside a disc of diameter D_tar at z = -d/2. Each particle is
 // tethered to its anchor (its initial position) and linked to its lattice neighbours; the rest
 // length of a link is the initial distance. Optional seeded jitter roughens the target.

@@ -1,6 +1,6 @@
 #pragma once
 // Weighted nonlinear least squares (Levenberg-Marquardt) and the scattering-angle interpolation
-// psi0(X) of MODEL.md ("Kinetic theory to compare with (fitkin)", last item).
+// psi0(X) of docs/MODEL.md ("Kinetic theory to compare with (fitkin)", last item).
 #include <functional>
 #include <vector>
 
@@ -34,7 +34,7 @@ FitResult levenberg_marquardt(const Model& f, const std::vector<double>& x,
                               const Eigen::VectorXd& p0, int max_iterations = 500);
 
 // psi0(X) = sqrt(C0'^2 (1 - exp(-C1^2 X^2 / C0'^2))) + C2,  C0' = C0 - C2
-// (MODEL.md: psi0 -> C0 for large X, psi0 ~ C1 X + C2 for small X). C0' = 0 gives C2.
+// (docs/MODEL.md: psi0 -> C0 for large X, psi0 ~ C1 X + C2 for small X). C0' = 0 gives C2.
 double psi0_model(double X, double C0, double C1, double C2);
 
 // Fits (C0, C1, C2) of psi0_model to points (X_i, psi0_i +- sem_i); the starting point is

@@ -376,15 +376,15 @@ std::pair<double, double> line_fit(const std::vector<double>& x, const std::vect
     sx += x[i];
     sy += y[i];
   }
-  const double mx = sx / n, my = sy / n;
+  const double mean_x = sx / n, mean_y = sy / n;
   double sxx = 0, sxy = 0;
   for (std::size_t i = 0; i < x.size(); ++i) {
-    sxx += (x[i] - mx) * (x[i] - mx);
-    sxy += (x[i] - mx) * (y[i] - my);
+    sxx += (x[i] - mean_x) * (x[i] - mean_x);
+    sxy += (x[i] - mean_x) * (y[i] - mean_y);
   }
   if (sxx == 0) return {kNaN, kNaN};
   const double b = sxy / sxx;
-  return {my - b * mx, b};
+  return {mean_y - b * mean_x, b};
 }
 
 // The rings inside 0.2 R_tar < r < R_tar (whole rings, relative tolerance 1e-9).
@@ -473,7 +473,7 @@ void run_viscosity(const MeshSpec& spec, const std::string& output, const io::Pr
          {{"eta_star_study", "-sigma_rz / (D_rz eta_0), study's convention sigma_rz = -eta D_rz"},
           {"eta_star_newtonian", "-sigma_rz / (2 D_rz eta_0), Newtonian convention sigma_rz = -2 eta D_rz"},
           {"eta_0", "(5 / (16 d^2)) sqrt(m T_g / pi)"},
-          {"eta_star_theory", "Garzo-Dufty eta*(phi, e_eff), MODEL.md; compare with eta_star_study"}});
+          {"eta_star_theory", "Garzo-Dufty eta*(phi, e_eff), docs/MODEL.md; compare with eta_star_study"}});
 }
 
 void run_yield(const MeshSpec& spec, const std::string& output, const io::Provenance& prov) {

@@ -1,9 +1,9 @@
 #pragma once
 // fitkin: the measured flow and scattering against kinetic theory and the psi0(X) fit
-// (MODEL.md, "Kinetic theory to compare with (fitkin)"). One function per subcommand; each
+// (docs/MODEL.md, "Kinetic theory to compare with (fitkin)"). One function per subcommand; each
 // validates all its inputs before it writes anything, and writes HDF5 plus TSV beside it.
 //
-// Conventions (see also README.md, fitkin):
+// Conventions (see also docs/ANALYSIS.md):
 // - The theory is evaluated at e for frictionless inputs (/parameters/demrun mu = 0) and at
 //   e_bar = e - (pi/2) mu + (9/2) mu^2 otherwise (computed, never taken as a constant). An e_bar
 //   outside [0, 1] (mu too large for the expansion) is refused.
@@ -12,7 +12,7 @@
 // - Viscosity: the study's convention sigma_rz = -eta D_rz, eta* = eta / eta_0 with
 //   eta_0 = (5/(16 d^2)) sqrt(m T_g / pi) (d, m from /parameters/units); the Newtonian
 //   convention sigma_rz = -2 eta D_rz gives half that eta*. The theory's eta*(phi, e) is
-//   compared with the study's convention (MODEL.md). sigma_rz is sigma[ring][r][z] (row r,
+//   compared with the study's convention (docs/MODEL.md). sigma_rz is sigma[ring][r][z] (row r,
 //   column z) of meshstats' (r, theta, z) tensor.
 #include <string>
 #include <vector>

@@ -1,6 +1,6 @@
 #pragma once
 // Kinetic theory of dense granular gases to compare the measured flow with
-// (MODEL.md, "Kinetic theory to compare with (fitkin)"). Small pure functions of the packing
+// (docs/MODEL.md, "Kinetic theory to compare with (fitkin)"). Small pure functions of the packing
 // fraction phi and the normal restitution coefficient e; reduced units d = m = 1 unless given.
 // Starred quantities are dimensionless (Garzo & Dufty 1999, Phys. Rev. E 59, 5895).
 //
@@ -11,13 +11,13 @@ namespace gj::theory {
 inline constexpr double kPhiFreeze = 0.49;  // phi_f, where the Carnahan-Starling chi is cut over
 inline constexpr double kPhiJam = 0.64;     // phi_c, random close packing, where chi diverges
 
-// Radial distribution at contact (MODEL.md, Kinetic theory):
+// Radial distribution at contact (docs/MODEL.md, Kinetic theory):
 //   chi = (1 - phi/2) / (1 - phi)^3                                        phi < phi_f,
 //   chi = (1 - phi_f/2)(phi_c - phi_f) / ((1 - phi_f)^3 (phi_c - phi))     phi_f <= phi < phi_c.
 // Continuous at phi_f by construction.
 double chi(double phi);
 
-// Equation of state (MODEL.md, Kinetic theory): P / (n T) = 1 + 2 phi (1 + e) chi.
+// Equation of state (docs/MODEL.md, Kinetic theory): P / (n T) = 1 + 2 phi (1 + e) chi.
 // The same ratio is the theory for each direction, P_a / (n T_a).
 double pressure_ratio(double phi, double e);
 
@@ -40,7 +40,7 @@ double eta_k_star(double phi, double e);
 // At e = 1 this is Enskog's dense-gas viscosity (1/chi)[(1 + 8 phi chi/5)^2 + 768 (phi chi)^2/(25 pi)].
 double eta_star(double phi, double e);
 
-// The dimensional viscosity of the study's convention sigma_rz = -eta D_rz (MODEL.md):
+// The dimensional viscosity of the study's convention sigma_rz = -eta D_rz (docs/MODEL.md):
 //   eta_kin = (5 / (16 d^2)) sqrt(m T_g / pi) eta*(phi, e).
 // The Newtonian convention sigma_rz = -2 eta D_rz has half this eta for the same stress.
 double eta_kin(double phi, double e, double T_g, double m = 1.0, double d = 1.0);
@@ -49,9 +49,9 @@ double eta_kin(double phi, double e, double T_g, double m = 1.0, double d = 1.0)
 double eta_scale(double T_g, double m = 1.0, double d = 1.0);
 
 // Effective restitution coefficient of frictional grains, the small-friction expansion of
-// Jenkins & Zhang (2002, Phys. Fluids 14, 1228) (MODEL.md, Kinetic theory):
+// Jenkins & Zhang (2002, Phys. Fluids 14, 1228) (docs/MODEL.md, Kinetic theory):
 //   e_bar = e - (pi/2) mu + (9/2) mu^2      (0.6158407 for e = 0.75, mu = 0.2).
-// This is the value the comparisons use (MODEL.md); e_bar_full below is the full expression.
+// This is the value the comparisons use (docs/MODEL.md); e_bar_full below is the full expression.
 double e_bar(double e, double mu);
 
 // The full Jenkins-Zhang (2002) effective restitution coefficient of identical, frictional,

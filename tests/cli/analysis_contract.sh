@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# scatter and fitkin as a user runs them, checked against CONTRACT.md: exit codes (0 ok, 1 bad
+# scatter and fitkin as a user runs them, checked against docs/FORMAT.md: exit codes (0 ok, 1 bad
 # input, 2 bad usage), one stderr line "tool: message", and no output (HDF5 nor TSV, nor a
 # temporary) on failure. Inputs are synthetic trajectories and meshstats outputs made with h5py.
 # usage: analysis_contract.sh BIN_DIR WORK_DIR PYTHON

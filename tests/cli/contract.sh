@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The tools run as a new user runs them, checked against CONTRACT.md: exit codes (0 ok, 1 bad
+# The tools run as a new user runs them, checked against docs/FORMAT.md: exit codes (0 ok, 1 bad
 # input, 2 bad usage), one stderr line "tool: message", and no output file (nor temporary) on failure.
 # usage: contract.sh BIN_DIR WORK_DIR PYTHON
 source "$(dirname "$0")/common.sh"
@@ -135,7 +135,7 @@ with h5py.File("traj.h5", "w") as f:
 PY
 expect 0 "$M" traj.h5 traj.h5 --tmin 60 --tmax 70 -o out.h5
 grep -q "window \[60, 70\]" stderr.txt && ok || bad "meshstats does not print the window"
-"$py" - <<'PY' && ok || bad "meshstats output does not follow CONTRACT.md"
+"$py" - <<'PY' && ok || bad "meshstats output does not follow docs/FORMAT.md"
 import h5py, numpy as np
 f = h5py.File("out.h5")
 assert f.attrs["complete"] == 1

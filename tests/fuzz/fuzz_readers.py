@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Seeded mutation fuzzing of the tools' HDF5 readers (issue 8).
+"""Seeded mutation fuzzing of the tools' HDF5 readers.
 
 Small valid files made here by the real tools (a jet, a wall, a trajectory with its checkpoint,
 its mesh and scatter outputs, as in testdata/golden) are mutated: bytes flipped, the file

@@ -1,4 +1,4 @@
-// Binary collisions and single particles against analytic results (MODEL.md, "Contact law",
+// Binary collisions and single particles against analytic results (docs/MODEL.md, "Contact law",
 // "Time integration"). Tolerances are stated next to each check with the reason.
 #include <catch2/catch.hpp>
 

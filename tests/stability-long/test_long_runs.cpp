@@ -1,4 +1,4 @@
-// Long runs (issue 8): hard cases that only show after many steps. Label `stability-long`, not in
+// Long runs: hard cases that only show after many steps. Label `stability-long`, not in
 // the default `make -f Makefile.runs test`; run them with `make -f Makefile.runs stability-long`.
 // Each drives lib/dem's Simulation directly and watches, every step, the total mechanical energy
 // (kinetic + gravity + contact springs + tethers + links), which must never grow where nothing
@@ -34,7 +34,7 @@ gj::ParticleSet one_grain(const Vector3d& x, const Vector3d& v, const Vector3d& 
 }
 
 // Total mechanical energy: kinetic (grains with spin, wall) + gravity on the grains + the normal
-// and tangential contact springs + the tethers and links (MODEL.md's contact law and scene).
+// and tangential contact springs + the tethers and links (docs/MODEL.md's contact law and scene).
 double mechanical_energy(const Simulation& sim) {
   const System& s = sim.system();
   const auto& p = sim.params();

@@ -1,4 +1,4 @@
-// Hard cases stay numerically stable (issue 8, the quick ones): each run asserts bounded overlap,
+// Hard cases stay numerically stable (the quick ones): each run asserts bounded overlap,
 // no NaN, kinetic energy that never exceeds what the jet brought in (nothing drives the system),
 // and conservation of grains (in flight + scattered = N, each scattered once).
 #include <catch2/catch.hpp>

@@ -1,6 +1,6 @@
 #pragma once
 // Synthetic demrun trajectories for the analysis tests, in the layout demrun writes
-// (CONTRACT.md): /particles/grains/{position, velocity, angular_velocity?, virial?, state?} as
+// (docs/FORMAT.md): /particles/grains/{position, velocity, angular_velocity?, virial?, state?} as
 // H5MD time-dependent elements and /parameters/{jetgen, wallgen, demrun}.
 #include <cmath>
 #include <cstdint>
@@ -58,7 +58,7 @@ struct Layout {
   bool spin = false;
   bool virial = true;
   bool state = false;
-  bool virial_f32 = false;  // store the virial as float32 (CONTRACT.md allows both)
+  bool virial_f32 = false;  // store the virial as float32 (docs/FORMAT.md allows both)
 };
 
 // Writes frames one at a time; commit() finishes the file.

@@ -27,7 +27,7 @@ FitResult noisy_fit(gj::Rng& rng, bool weighted) {
 }
 }  // namespace
 
-TEST_CASE("psi0 model has the asymptotes of MODEL.md", "[fit]") {
+TEST_CASE("psi0 model has the asymptotes of docs/MODEL.md", "[fit]") {
   CHECK(psi0_model(0.0, kC0, kC1, kC2) == Approx(kC2));
   CHECK(psi0_model(1e3, kC0, kC1, kC2) == Approx(kC0));
   const double h = 1e-5;  // small X: psi0 ~ C1 X + C2

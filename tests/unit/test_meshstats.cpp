@@ -1,5 +1,5 @@
 // The frame loop and meshstats' contract: the frames a window selects, the output layout
-// (CONTRACT.md, Analysis outputs), the TSV, the default window, and every refusal (exit 1, one
+// (docs/FORMAT.md, Analysis outputs), the TSV, the default window, and every refusal (exit 1, one
 // line, no output file).
 #include <catch2/catch.hpp>
 
@@ -218,7 +218,7 @@ TEST_CASE("meshstats writes the contract's layout and a TSV beside it", "[meshst
   CHECK(fs::exists(written("table.tsv")));
 }
 
-TEST_CASE("the default window is MODEL.md's steady window, refused when it does not fit", "[meshstats]") {
+TEST_CASE("the default window is docs/MODEL.md's steady window, refused when it does not fit", "[meshstats]") {
   // t_imp = gap / speed = 1: the window is [51, 171] for L = 200, u0 = 1.
   const auto file = path_of("long.h5");
   write_small(file, range(0, 200, 10));
