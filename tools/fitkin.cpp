@@ -71,6 +71,15 @@ int main(int argc, char** argv) {
         ->required()->check(CLI::ExistingFile);
     c_psi0->add_option("--points", psi0.points, "points of the fitted curve")
         ->check(CLI::Range(2, 1000000))->capture_default_str();
+    c_psi0->add_option("--sem", psi0.sem,
+                       "weights 1/sem^2 from seeds (psi0_sem: the spread over seeds) or grains "
+                       "(psi0_sem_grains: the per-grain standard error; steadier with few seeds)")
+        ->check(CLI::IsMember({"seeds", "grains"}))->capture_default_str();
+    c_psi0->add_option("--bootstrap", psi0.bootstrap,
+                       "draws of a bootstrap over seeds for the constants' errors (each point's "
+                       "per-seed psi0 resampled, the fit repeated; 0: none)")
+        ->check(CLI::Range(0, 1000000))->capture_default_str();
+    gj::cli::add_seed(*c_psi0, psi0.seed, "the bootstrap's draws");
     gj::cli::add_output(*c_psi0, out_psi0);
     gj::cli::set_example(*c_psi0, "fitkin psi0 scatter-X1.h5 scatter-X2.h5 scatter-X4.h5 -o fit.h5");
 

@@ -130,12 +130,20 @@ FitResult fit_psi0(const std::vector<double>& X, const std::vector<double>& psi0
   p0 << *std::max_element(psi0.begin(), psi0.end()), psi0[static_cast<std::size_t>(lo)] / X[static_cast<std::size_t>(lo)], 0.0;
   const Model m = [](double x, const Eigen::VectorXd& p) { return psi0_model(x, p(0), p(1), p(2)); };
   FitResult r = levenberg_marquardt(m, X, psi0, sem, p0);
-  if (r.p(1) < 0) {  // C1 enters squared: report C1 >= 0, flipping its covariances
-    r.p(1) = -r.p(1);
-    r.cov.row(1) *= -1;
-    r.cov.col(1) *= -1;
-  }
+  canonical_psi0(r);
   return r;
+}
+
+void canonical_psi0(FitResult& r) {
+  Eigen::Matrix3d T = Eigen::Matrix3d::Identity();  // new = T old, cov_new = T cov T^T
+  if (r.p(1) < 0) T(1, 1) = -1;
+  if (r.p(0) < r.p(2)) T.row(0) << -1, 0, 2;  // C0 -> 2 C2 - C0, i.e. C0' -> -C0'
+  const Eigen::VectorXd p = r.p;
+  const Eigen::MatrixXd cov = r.cov;
+  const Eigen::MatrixXd Tx = T;
+  r.p = Tx * p;
+  r.cov = Tx * cov * Tx.transpose();
+  r.err = r.cov.diagonal().cwiseMax(0).cwiseSqrt();
 }
 
 }  // namespace gj::theory

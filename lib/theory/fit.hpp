@@ -37,8 +37,13 @@ FitResult levenberg_marquardt(const Model& f, const std::vector<double>& x,
 // (docs/MODEL.md: psi0 -> C0 for large X, psi0 ~ C1 X + C2 for small X). C0' = 0 gives C2.
 double psi0_model(double X, double C0, double C1, double C2);
 
+// The model depends on C1 and C0' only through C1^2 and C0'^2, so (C0, C1, C2) and
+// (2 C2 - C0, -C1, C2) are the same curve. The reported branch has C1 >= 0 and C0' >= 0 (C0 >= C2:
+// psi0 rises from C2 at X = 0 to C0 for large X), its covariance carried over.
+void canonical_psi0(FitResult& r);
+
 // Fits (C0, C1, C2) of psi0_model to points (X_i, psi0_i +- sem_i); the starting point is
-// C0 = max psi0, C2 = 0, C1 = psi0 / X at the smallest X. C1 enters squared: it is reported >= 0.
+// C0 = max psi0, C2 = 0, C1 = psi0 / X at the smallest X. The result is canonical_psi0's branch.
 FitResult fit_psi0(const std::vector<double>& X, const std::vector<double>& psi0,
                    const std::vector<double>& sem);
 

@@ -5,10 +5,12 @@
 #include <filesystem>
 #include <limits>
 #include <map>
+#include <numeric>
 #include <optional>
 #include <set>
 
 #include "core/error.hpp"
+#include "core/random.hpp"
 #include "io/tsv.hpp"
 #include "theory/fit.hpp"
 #include "theory/kinetic.hpp"
@@ -237,6 +239,8 @@ std::string ebar_text(const EbarSpec& spec) {
 void Psi0FitSpec::validate() const {
   check_inputs(inputs, "scatter");
   if (points < 2 || points > 1000000) fail("--points {} is out of range [2, 1000000]", points);
+  if (sem != "seeds" && sem != "grains") fail("--sem '{}' is unknown (choose seeds or grains)", sem);
+  if (bootstrap < 0 || bootstrap > 1000000) fail("--bootstrap {} is out of range [0, 1000000]", bootstrap);
 }
 
 void run_fit_psi0(const Psi0FitSpec& spec, const std::string& output, const io::Provenance& prov) {
@@ -244,27 +248,78 @@ void run_fit_psi0(const Psi0FitSpec& spec, const std::string& output, const io::
   std::vector<io::InputFile> files;
   files.reserve(spec.inputs.size());
   std::vector<double> X, psi0, sem;
+  std::vector<std::vector<double>> per_seed;  // each point's psi0 per seed, for the bootstrap
+  const std::string sem_name = spec.sem == "grains" ? "psi0_sem_grains" : "psi0_sem";
   for (const auto& p : spec.inputs) {
     files.emplace_back(p);
     const auto& in = files.back();
     if (!in.has("scatter")) fail("{}: not a scatter output (no /scatter group)", in.path());
     X.push_back(in.real("scatter/X"));
     psi0.push_back(in.real("scatter/psi0"));
-    sem.push_back(in.real("scatter/psi0_sem"));
+    sem.push_back(in.real("scatter/" + sem_name));
     if (!(X.back() > 0)) fail("{}: /scatter/X = {:g} must be > 0", in.path(), X.back());
-    if (sem.back() < 0) fail("{}: /scatter/psi0_sem = {:g} is negative", in.path(), sem.back());
+    if (sem.back() < 0) fail("{}: /scatter/{} = {:g} is negative", in.path(), sem_name, sem.back());
+    if (spec.bootstrap > 0)  // (absent from synthetic files: then no bootstrap)
+      per_seed.push_back(in.has("scatter/psi0_seed") ? in.reals("scatter/psi0_seed", {0}) : std::vector<double>{});
   }
   if (std::set<double>(X.begin(), X.end()).size() < 3)
     fail("fit: psi0(X) has 3 constants; give scatter outputs at 3 or more distinct X (got {})",
          std::set<double>(X.begin(), X.end()).size());
   const FitResult r = fit_psi0(X, psi0, sem);
 
+  // The bootstrap over seeds: each draw shifts every point by the mean of its per-seed values
+  // resampled with replacement, less their plain mean, and fits again with the same weights.
+  const std::size_t seeds_min = per_seed.empty() ? 0 : std::min_element(per_seed.begin(), per_seed.end(),
+      [](const auto& a, const auto& b) { return a.size() < b.size(); })->size();
+  const bool boot = spec.bootstrap > 0 && seeds_min >= 2;
+  Eigen::Vector3d boot_err = Eigen::Vector3d::Constant(kNaN), boot_lo = boot_err, boot_hi = boot_err;
+  std::int64_t boot_failed = 0;
+  if (boot) {
+    Rng rng(derive_seed(spec.seed, "fitkin psi0 bootstrap"));
+    std::vector<double> mean(per_seed.size());
+    for (std::size_t i = 0; i < per_seed.size(); ++i)
+      mean[i] = std::accumulate(per_seed[i].begin(), per_seed[i].end(), 0.0) / static_cast<double>(per_seed[i].size());
+    std::vector<std::vector<double>> draws(3);
+    std::vector<double> y(psi0.size());
+    for (int b = 0; b < spec.bootstrap; ++b) {
+      for (std::size_t i = 0; i < per_seed.size(); ++i) {
+        const auto& v = per_seed[i];
+        double s = 0;
+        for (std::size_t k = 0; k < v.size(); ++k) s += v[rng.below(v.size())];
+        y[i] = psi0[i] + s / static_cast<double>(v.size()) - mean[i];
+      }
+      try {
+        const FitResult d = fit_psi0(X, y, sem);
+        for (int k = 0; k < 3; ++k) draws[static_cast<std::size_t>(k)].push_back(d.p(k));
+      } catch (const InputError&) {
+        ++boot_failed;
+      }
+    }
+    for (int k = 0; k < 3 && draws[0].size() >= 2; ++k) {
+      auto& v = draws[static_cast<std::size_t>(k)];
+      const double m = std::accumulate(v.begin(), v.end(), 0.0) / static_cast<double>(v.size());
+      double ss = 0;
+      for (double x : v) ss += (x - m) * (x - m);
+      boot_err(k) = std::sqrt(ss / static_cast<double>(v.size() - 1));
+      std::sort(v.begin(), v.end());
+      const auto at = [&](double q) { return v[static_cast<std::size_t>(q * static_cast<double>(v.size() - 1) + 0.5)]; };
+      boot_lo(k) = at(0.16);
+      boot_hi(k) = at(0.84);
+    }
+  }
+
   io::OutputFile out(output, prov);
   Parameters par;
   par.set("model", "psi0 = sqrt(C0'^2 (1 - exp(-C1^2 X^2 / C0'^2))) + C2, C0' = C0 - C2");
-  par.set("weights", r.weighted ? "1/psi0_sem^2; covariance (J^T W J)^-1"
-                                : "equal (a psi0_sem is 0); covariance scaled by chi2/dof");
+  par.set("weights", r.weighted ? "1/" + sem_name + "^2; covariance (J^T W J)^-1"
+                                : "equal (a " + sem_name + " is 0); covariance scaled by chi2/dof");
+  par.set("branch", "C1 >= 0 and C0 >= C2 (the model depends on C1^2 and (C0 - C2)^2 only)");
   par.set("points", std::int64_t{spec.points});
+  par.set("sem", spec.sem);
+  par.set("bootstrap", std::int64_t{spec.bootstrap});
+  par.set("seed", static_cast<std::int64_t>(spec.seed));
+  par.set("bootstrap_method", boot ? "each point's per-seed psi0 resampled with replacement, the fit repeated"
+                                   : "none (--bootstrap 0, or a point with fewer than 2 seeds)");
   write_provenance(out, files, spec.inputs, par);
   h5::Handle g = h5::create_group(out.root(), "fit");
   const char* names[3] = {"C0", "C1", "C2"};
@@ -272,7 +327,11 @@ void run_fit_psi0(const Psi0FitSpec& spec, const std::string& output, const io::
     const double v = r.p(k), e = r.err(k);
     h5::write_dataset(g, names[k], &v, {});
     h5::write_dataset(g, std::string(names[k]) + "_err", &e, {});
+    h5::write_dataset(g, std::string(names[k]) + "_err_bootstrap", &boot_err(k), {});
+    const double band[2] = {boot_lo(k), boot_hi(k)};
+    h5::write_dataset(g, std::string(names[k]) + "_bootstrap_16_84", band, {2});
   }
+  h5::write_dataset(g, "bootstrap_failed", &boot_failed, {}, {h5::Storage::i64, false});
   Eigen::Matrix3d cov = r.cov;  // column-major, symmetric: row-major is the same
   h5::write_dataset(g, "covariance", cov.data(), {3, 3});
   const double chi2 = r.chi2;
@@ -303,6 +362,7 @@ void run_fit_psi0(const Psi0FitSpec& spec, const std::string& output, const io::
   for (int k = 0; k < 3; ++k) {
     consts.col(names[k]).push_back(r.p(k));
     consts.col(std::string(names[k]) + "_err").push_back(r.err(k));
+    consts.col(std::string(names[k]) + "_err_bootstrap").push_back(boot_err(k));
   }
   consts.col("cov_C0_C1").push_back(r.cov(0, 1));
   consts.col("cov_C0_C2").push_back(r.cov(0, 2));

@@ -14,6 +14,7 @@
 //   convention sigma_rz = -2 eta D_rz gives half that eta*. The theory's eta*(phi, e) is
 //   compared with the study's convention (docs/MODEL.md). sigma_rz is sigma[ring][r][z] (row r,
 //   column z) of meshstats' (r, theta, z) tensor.
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -46,6 +47,13 @@ std::string ebar_text(const EbarSpec& spec);
 struct Psi0FitSpec {
   std::vector<std::string> inputs;
   int points = 200;  // points of the fitted curve, X in [0, 1.25 max X]
+  // The weights 1/sem^2: "seeds" (psi0_sem, the spread of the per-seed values) or "grains"
+  // (psi0_sem_grains, the per-grain standard error, which few seeds cannot make noisy).
+  std::string sem = "seeds";
+  // Draws of a bootstrap over seeds (each point's per-seed psi0 resampled, the fit repeated):
+  // parameter errors that hold with few seeds. 0: none.
+  int bootstrap = 1000;
+  std::uint64_t seed = 1;  // of the bootstrap's draws
   void validate() const;
 };
 void run_fit_psi0(const Psi0FitSpec& spec, const std::string& output, const io::Provenance& prov);

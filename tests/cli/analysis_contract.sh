@@ -154,4 +154,47 @@ for k, want in [("C0", 1.3), ("C1", 0.7), ("C2", 0.05)]:
 assert g["weighted"][()] == 0 and g["covariance"].shape == (3, 3)
 PY
 
+# Several seeds per X: the bootstrap over seeds gives errors of the size the covariance gives
+# (both from the same scatter of the per-seed psi0), and --sem grains weighs by the per-grain error.
+"$py" - <<'PY' || bad "cannot write the seeded psi0 inputs"
+import h5py, numpy as np
+rng = np.random.default_rng(7)
+for i, X in enumerate([0.5, 1.0, 1.5, 2.0, 3.0, 4.0]):
+    a = 1.25; p = np.sqrt(a * a * (1 - np.exp(-0.49 * X * X / (a * a)))) + 0.05
+    for s in range(5):
+        with h5py.File(f"b{i}-{s}.h5", "w") as f:
+            f.create_group("h5md").attrs["version"] = np.array([1, 1], dtype=np.int32)
+            j = f.create_group("parameters/jetgen").attrs
+            j["diameter"] = 4.5; j["equivalent_diameter"] = 4.5; j["eccentricity"] = 0.0; j["seed"] = s
+            f.create_group("parameters/wallgen").attrs["diameter"] = 4.5 * X
+            d = f.create_group("parameters/demrun").attrs
+            d["mu"] = 0.2; d["e"] = 0.75; d["kn"] = 498.0; d["integrator"] = "ab2"
+            n = 2000
+            phi = rng.uniform(-np.pi, np.pi, n); psi = p + 0.01 * rng.standard_normal() + 0.1 * rng.standard_normal(n)
+            f["scattered/id"] = np.arange(n, dtype=np.int64); f["scattered/time"] = rng.uniform(10, 100, n)
+            f["scattered/velocity"] = np.stack([np.sin(psi) * np.sin(phi), np.sin(psi) * np.cos(phi), -np.cos(psi)], 1)
+            f["scattered/position"] = np.stack([9.5 * np.sin(phi), 9.5 * np.cos(phi), np.full(n, 0.5)], 1)
+            f.attrs["complete"] = np.int64(1)
+PY
+for i in 0 1 2 3 4 5; do "$S" b$i-*.h5 -o sb$i.h5 2>/dev/null || bad "scatter b$i-*.h5"; done
+expect 0 "$F" psi0 sb0.h5 sb1.h5 sb2.h5 sb3.h5 sb4.h5 sb5.h5 --bootstrap 400 -o boot.h5
+expect 0 "$F" psi0 sb0.h5 sb1.h5 sb2.h5 sb3.h5 sb4.h5 sb5.h5 --sem grains --bootstrap 0 -o grains.h5
+expect 1 "$F" psi0 sb0.h5 sb1.h5 sb2.h5 --sem pooled -o bad.h5
+"$py" - <<'PY' && ok || bad "the bootstrap or --sem grains gave errors of the wrong size"
+import h5py, numpy as np
+b, g = h5py.File("boot.h5"), h5py.File("grains.h5")
+fb, fg = b["fit"], g["fit"]
+assert b["parameters/fitkin"].attrs["sem"] == "seeds" and g["parameters/fitkin"].attrs["sem"] == "grains"
+assert fb["weighted"][()] == 1 and fb["bootstrap_failed"][()] == 0
+for k, want in [("C0", 1.3), ("C1", 0.7), ("C2", 0.05)]:
+    e, eb = fb[k + "_err"][()], fb[k + "_err_bootstrap"][()]
+    lo, hi = fb[k + "_bootstrap_16_84"][()]
+    assert 0 < eb and 1 / 3 < eb / e < 3, (k, e, eb)
+    assert lo < fb[k][()] < hi, (k, lo, fb[k][()], hi)
+    assert abs(fb[k][()] - want) < 5 * eb, (k, fb[k][()], eb)
+    assert abs(fg[k][()] - want) < 0.3, (k, fg[k][()])
+    assert np.isnan(fg[k + "_err_bootstrap"][()])
+assert fb["C0"][()] >= fb["C2"][()]
+PY
+
 summary "analysis contract"

@@ -85,3 +85,32 @@ TEST_CASE("the fit refuses too few points", "[fit]") {
   CHECK_THROWS_AS(fit_psi0({1, 2, 3, 4}, {0.5, 0.8, 0.9, 1.0}, {0, 0, 0, 0}), gj::InputError);
   CHECK_THROWS_AS(fit_psi0({1, -2, 3, 4}, {0.5, 0.8, 0.9, 1.0}, {}), gj::InputError);
 }
+
+TEST_CASE("the psi0 fit reports the branch C1 >= 0, C0 >= C2, its covariance carried over", "[fit]") {
+  // The mirror branch (2 C2 - C0, -C1, C2) of kC0, kC1, kC2: the same curve, C0 below C2.
+  FitResult r;
+  r.p = Eigen::Vector3d(2 * kC2 - kC0, -kC1, kC2);
+  Eigen::Matrix3d cov;
+  cov << 4e-4, 1e-5, 2e-5,  //
+      1e-5, 9e-4, -3e-5,    //
+      2e-5, -3e-5, 1e-4;
+  r.cov = cov;
+  r.err = cov.diagonal().cwiseSqrt();
+  for (double x : kX) REQUIRE(psi0_model(x, r.p(0), r.p(1), r.p(2)) == Approx(psi0_model(x, kC0, kC1, kC2)));
+  canonical_psi0(r);
+  CHECK(r.p(0) == Approx(kC0).epsilon(1e-12));
+  CHECK(r.p(1) == Approx(kC1).epsilon(1e-12));
+  CHECK(r.p(2) == Approx(kC2).epsilon(1e-12));
+  // C0 -> 2 C2 - C0 and C1 -> -C1 by hand: var(2 C2 - C0) = 4 var C2 + var C0 - 4 cov(C0, C2), ...
+  CHECK(r.cov(0, 0) == Approx(4 * cov(2, 2) + cov(0, 0) - 4 * cov(0, 2)));
+  CHECK(r.cov(0, 2) == Approx(2 * cov(2, 2) - cov(0, 2)));
+  CHECK(r.cov(0, 1) == Approx(-(2 * cov(2, 1) - cov(0, 1))));
+  CHECK(r.cov(1, 2) == Approx(-cov(1, 2)));
+  CHECK(r.err(0) == Approx(std::sqrt(r.cov(0, 0))));
+  // A fit started on the mirror side ends on the reported branch.
+  std::vector<double> y;
+  for (double x : kX) y.push_back(psi0_model(x, kC0, kC1, kC2));
+  const FitResult f = fit_psi0(kX, y, std::vector<double>(kX.size(), kSigma));
+  CHECK(f.p(0) >= f.p(2));
+  CHECK(f.p(0) == Approx(kC0).epsilon(1e-6));
+}
