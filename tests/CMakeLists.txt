@@ -53,6 +53,12 @@ add_test(NAME "cli: faults" COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/faults.
          ${CMAKE_BINARY_DIR}/bin ${CMAKE_BINARY_DIR}/cli-faults ${GRANJET_PYTHON})
 set_tests_properties("cli: faults" PROPERTIES LABELS cli)
 
+# Every object reference in every file the tools write resolves within that file (H5MD's
+# particles_group of /connectivity names /particles/wall of the same file).
+add_test(NAME "cli: h5md refs" COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/h5md_refs.sh
+         ${CMAKE_BINARY_DIR}/bin ${CMAKE_BINARY_DIR}/cli-h5md-refs ${GRANJET_PYTHON})
+set_tests_properties("cli: h5md refs" PROPERTIES LABELS cli)
+
 # Seeded mutation fuzzing of every reader (tests/fuzz/fuzz_readers.py): exit 0 or 1 only, one
 # line on failure, no output left behind (-DGRANJET_FUZZ_MUTANTS=N for more or fewer mutants).
 set(GRANJET_FUZZ_MUTANTS 300 CACHE STRING "mutants of the fuzz test")

@@ -515,11 +515,12 @@ void run_demrun(const RunOptions& opt, const io::Provenance& prov) {
     out.copy_parameters_from(*jet_in);
     if (wall_in) {
       out.copy_parameters_from(*wall_in);
-      h5::copy(wall_in->root(), "connectivity", out.root(), "connectivity");
     }
     out.write_parameters(setup_parameters(set));
     writer = std::make_unique<TrajectoryWriter>(out, sim.system(), set.virial, set.float32, false);
     if (wall_in) {
+      // Once the writer has made /particles/wall, which the links' particles_group names.
+      scene::write_wall_links(out, wall->links, wall->rest);
       const auto& anchor = sim.system().wall.anchor;
       h5::write_dataset(out.root(), "particles/wall/anchor", anchor.data(), {static_cast<hsize_t>(anchor.cols()), 3});
     }

@@ -272,6 +272,88 @@ void check_readable(hid_t loc, const std::string& path) {
   if (r < 0) fail("{}: damaged (cannot walk the objects below it)", where(loc, path));
 }
 
+namespace {
+// The absolute path of an open object ("" if it has none: an unlinked object).
+std::string name_of(hid_t obj) {
+  const ssize_t len = H5Iget_name(obj, nullptr, 0);
+  if (len <= 0) return "";
+  std::string name(static_cast<std::size_t>(len) + 1, '\0');
+  H5Iget_name(obj, name.data(), name.size());
+  name.resize(static_cast<std::size_t>(len));
+  return name;
+}
+
+// The path an object reference names in the file of `loc`; "" for a NULL reference (address 0,
+// which is never an object header).
+std::string reference_target(hid_t loc, const hobj_ref_t& ref, const std::string& what) {
+  hobj_ref_t null_ref;
+  std::memset(&null_ref, 0, sizeof null_ref);
+  if (std::memcmp(&ref, &null_ref, sizeof ref) == 0) return "";
+  const ssize_t len = H5Rget_name(loc, H5R_OBJECT, &ref, nullptr, 0);
+  if (len <= 0) fail("{}: an object reference that names no object of the file", what);
+  std::string name(static_cast<std::size_t>(len) + 1, '\0');
+  H5Rget_name(loc, H5R_OBJECT, &ref, name.data(), name.size());
+  name.resize(static_cast<std::size_t>(len));
+  return name;
+}
+
+// H5Ocopy to another file writes every object reference it copies as NULL (an address is only
+// meaningful in its own file), and within a file it leaves them on the originals. So after a
+// copy each object-reference attribute below the copy is rewritten to name, in the destination
+// file, the object of the same path: the copy of the target where the target was copied with
+// it, else the object at the target's own path, which must exist there by then (so the target
+// is copied or written first). NULL references stay NULL.
+void relink_references(hid_t src, const std::string& src_path, hid_t dst, const std::string& dst_path) {
+  Handle top(H5Oopen(src, src_path.c_str(), H5P_DEFAULT));
+  Handle dtop(H5Oopen(dst, dst_path.c_str(), H5P_DEFAULT));
+  if (!top.valid() || !dtop.valid()) fail("{}: cannot open the copy {}", where(src, src_path), where(dst, dst_path));
+  const std::string from = name_of(top), to = name_of(dtop);
+  std::vector<std::string> objects;  // relative to top; "." is top itself
+  auto collect = [](hid_t, const char* name, const H5O_info_t*, void* data) -> herr_t {
+    static_cast<std::vector<std::string>*>(data)->emplace_back(name);
+    return 0;
+  };
+  if (H5Ovisit2(top, H5_INDEX_NAME, H5_ITER_INC, collect, &objects, H5O_INFO_BASIC) < 0)
+    fail("{}: damaged (cannot walk the objects below it)", where(src, src_path));
+  for (const auto& rel : objects) {
+    Handle so(H5Oopen(top, rel.c_str(), H5P_DEFAULT));
+    H5O_info_t info;
+    if (!so.valid() || H5Oget_info2(so, &info, H5O_INFO_NUM_ATTRS) < 0)
+      fail("{}: damaged object", where(top, rel));
+    Handle dobj;  // opened at the first reference attribute
+    for (hsize_t i = 0; i < info.num_attrs; ++i) {
+      Handle a(H5Aopen_by_idx(so, ".", H5_INDEX_NAME, H5_ITER_INC, i, H5P_DEFAULT, H5P_DEFAULT));
+      Handle type(a.valid() ? H5Aget_type(a) : H5I_INVALID_HID);
+      if (!type.valid() || H5Tget_class(type) != H5T_REFERENCE || H5Tequal(type, H5T_STD_REF_OBJ) <= 0) continue;
+      char aname[1024] = "";
+      H5Aget_name(a, sizeof aname, aname);
+      const std::string what = fmt::format("{} attribute '{}'", where(so), aname);
+      Handle space(H5Aget_space(a));
+      const hssize_t n = H5Sget_simple_extent_npoints(space);
+      if (n <= 0) continue;
+      std::vector<hobj_ref_t> refs(static_cast<std::size_t>(n));
+      if (H5Aread(a, H5T_STD_REF_OBJ, refs.data()) < 0) fail("{}: unreadable", what);
+      for (auto& ref : refs) {
+        std::string target = reference_target(so, ref, what);
+        if (target.empty()) continue;  // NULL stays NULL
+        if (from != "/" && (target == from || target.rfind(from + "/", 0) == 0))
+          target = to + target.substr(from.size());
+        if (!exists(dst, target))
+          fail("{}: references {}, which is not in the file it is copied to", what, target);
+        if (H5Rcreate(&ref, dst, target.c_str(), H5R_OBJECT, -1) < 0)
+          fail("{}: cannot reference {}", where(dst, target), target);
+      }
+      if (!dobj.valid()) dobj = Handle(H5Oopen(dtop, rel.c_str(), H5P_DEFAULT));
+      Handle da(dobj.valid() ? H5Aopen(dobj, aname, H5P_DEFAULT) : H5I_INVALID_HID);
+      if (!da.valid() || H5Awrite(da, H5T_STD_REF_OBJ, refs.data()) < 0) {
+        const std::string why = write_failure();
+        fail("{}: cannot rewrite attribute '{}'{}", where(dtop, rel), aname, why);
+      }
+    }
+  }
+}
+}  // namespace
+
 void copy(hid_t src, const std::string& src_path, hid_t dst, const std::string& dst_path) {
   if (!exists(src, src_path)) fail("{}: missing", where(src, src_path));
   check_readable(src, src_path);
@@ -279,6 +361,7 @@ void copy(hid_t src, const std::string& src_path, hid_t dst, const std::string& 
   H5Pset_create_intermediate_group(lcpl, 1);
   if (H5Ocopy(src, src_path.c_str(), dst, dst_path.c_str(), H5P_DEFAULT, lcpl) < 0)
     fail("{}: cannot copy to {}", where(src, src_path), where(dst, dst_path));
+  relink_references(src, src_path, dst, dst_path);
 }
 
 void flush(hid_t obj) {
@@ -343,6 +426,20 @@ void write_attr_reference(hid_t obj, const std::string& name, hid_t file, const 
   if (H5Rcreate(&ref, file, target.c_str(), H5R_OBJECT, -1) < 0)
     fail("{}: cannot reference {}", where(obj), target);
   put_attr(obj, name, H5T_STD_REF_OBJ, H5T_STD_REF_OBJ, {}, &ref);
+}
+
+std::optional<std::string> read_attr_reference(hid_t obj, const std::string& name) {
+  if (H5Aexists(obj, name.c_str()) <= 0) return std::nullopt;
+  const std::string what = fmt::format("{} attribute '{}'", where(obj), name);
+  Handle a(H5Aopen(obj, name.c_str(), H5P_DEFAULT));
+  Handle type(a.valid() ? H5Aget_type(a) : H5I_INVALID_HID);
+  Handle space(a.valid() ? H5Aget_space(a) : H5I_INVALID_HID);
+  if (!type.valid() || !space.valid() || H5Tequal(type, H5T_STD_REF_OBJ) <= 0 ||
+      H5Sget_simple_extent_npoints(space) != 1)
+    fail("{}: not one object reference", what);
+  hobj_ref_t ref;
+  if (H5Aread(a, H5T_STD_REF_OBJ, &ref) < 0) fail("{}: unreadable", what);
+  return reference_target(obj, ref, what);
 }
 
 std::optional<ParamValue> read_attr(hid_t obj, const std::string& name) {

@@ -62,6 +62,9 @@ Handle open_dataset(hid_t loc, const std::string& path);
 // fails cleanly, so an input is checked this way before anything is copied from it.
 void check_readable(hid_t loc, const std::string& path);
 // Copies a group or dataset (with everything below it) to another location, possibly another file.
+// Object-reference attributes keep naming the same path, now in the destination's file: the
+// copied object where the target lies below what is copied, else the object at that path, which
+// must exist in the destination first (InputError otherwise); NULL references stay NULL.
 void copy(hid_t src, const std::string& src_path, hid_t dst, const std::string& dst_path);
 // Flushes a file's buffers to disk.
 void flush(hid_t obj);
@@ -72,6 +75,8 @@ void write_attr_ints(hid_t obj, const std::string& name, const std::vector<int>&
 void write_attr_strings(hid_t obj, const std::string& name, const std::vector<std::string>& values);
 // An object-reference attribute (H5MD uses one for connectivity's particles_group).
 void write_attr_reference(hid_t obj, const std::string& name, hid_t file, const std::string& target);
+// The path an object-reference attribute names ("" for a NULL reference); nullopt if absent.
+std::optional<std::string> read_attr_reference(hid_t obj, const std::string& name);
 std::optional<ParamValue> read_attr(hid_t obj, const std::string& name);
 void write_attrs(hid_t obj, const Parameters& params);
 Parameters read_attrs(hid_t obj);

@@ -85,11 +85,16 @@ void write_wall(io::OutputFile& out, const Wall& wall) {
   io::write_particles(out, "wall", wall.particles);
   const auto n = static_cast<hsize_t>(wall.particles.size());
   h5::write_dataset(out.root(), "particles/wall/anchor", wall.particles.position.data(), {n, 3});
-  const auto m = static_cast<hsize_t>(wall.links.size());
+  write_wall_links(out, wall.links, wall.rest_length);
+}
+
+void write_wall_links(io::OutputFile& out, const std::vector<std::array<std::int64_t, 2>>& links,
+                      const std::vector<double>& rest_length) {
+  const auto m = static_cast<hsize_t>(links.size());
   h5::Handle conn = h5::require_group(out.root(), "connectivity");
-  h5::write_dataset(conn.id(), "wall_links", wall.links.empty() ? nullptr : wall.links[0].data(),
-                    {m, 2}, {h5::Storage::i64, true});
-  h5::write_dataset(conn.id(), "wall_rest_length", wall.rest_length.data(), {m});
+  h5::write_dataset(conn.id(), "wall_links", links.empty() ? nullptr : links[0].data(), {m, 2},
+                    {h5::Storage::i64, true});
+  h5::write_dataset(conn.id(), "wall_rest_length", rest_length.data(), {m});
   for (const char* name : {"wall_links", "wall_rest_length"}) {
     h5::Handle d = h5::open_dataset(conn, name);
     h5::write_attr_reference(d, "particles_group", out.root(), "/particles/wall");
@@ -110,6 +115,13 @@ Wall read_wall_topology(const io::InputFile& in) {
   const auto rest = h5::read_dataset<double>(in.root(), "connectivity/wall_rest_length");
   if (rest.size() != dims[0])
     fail("{}: /connectivity/wall_rest_length must have one entry per link", in.path());
+  // H5MD's particles_group names the particles the links index; a NULL one (checkpoints of
+  // earlier versions, whose copies lost it) names nothing and is let through.
+  for (const char* name : {"wall_links", "wall_rest_length"}) {
+    const h5::Handle d = h5::open_dataset(in.root(), std::string("connectivity/") + name);
+    if (const auto target = h5::read_attr_reference(d, "particles_group"); target && !target->empty() && *target != "/particles/wall")
+      fail("{}: /connectivity/{} has particles_group {}, not /particles/wall", in.path(), name, *target);
+  }
   for (std::size_t k = 0; k < rest.size(); ++k) {
     const std::int64_t a = links[2 * k], b = links[2 * k + 1];
     if (a < 0 || b < 0 || a >= n || b >= n || a == b)

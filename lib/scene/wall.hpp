@@ -9,6 +9,7 @@
 //   /connectivity/wall_links        [M][2] int64, pairs of indices into /particles/wall
 //   /connectivity/wall_rest_length  [M] float64, in d
 // both connectivity datasets carry the H5MD attribute particles_group -> /particles/wall.
+#include <array>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -36,6 +37,10 @@ struct Wall {
 
 Wall build_wall(const WallSpec& spec);
 void write_wall(io::OutputFile& out, const Wall& wall);  // group, anchors and links
+// /connectivity/wall_links and wall_rest_length, each with its particles_group reference to
+// /particles/wall, which must exist by then (a reference names an object of its own file).
+void write_wall_links(io::OutputFile& out, const std::vector<std::array<std::int64_t, 2>>& links,
+                      const std::vector<double>& rest_length);
 // Reads what write_wall wrote (the anchors, the links and their rest lengths).
 Wall read_wall_topology(const io::InputFile& in);
 
