@@ -59,6 +59,12 @@ add_test(NAME "cli: h5md refs" COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/h5md
          ${CMAKE_BINARY_DIR}/bin ${CMAKE_BINARY_DIR}/cli-h5md-refs ${GRANJET_PYTHON})
 set_tests_properties("cli: h5md refs" PROPERTIES LABELS cli)
 
+# Interrupted runs (finished = 0) given to meshstats and scatter: a warning line each, outputs
+# written, the count recorded in /parameters.
+add_test(NAME "cli: unfinished inputs" COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/unfinished.sh
+         ${CMAKE_BINARY_DIR}/bin ${CMAKE_BINARY_DIR}/cli-unfinished ${GRANJET_PYTHON})
+set_tests_properties("cli: unfinished inputs" PROPERTIES LABELS cli)
+
 # Seeded mutation fuzzing of every reader (tests/fuzz/fuzz_readers.py): exit 0 or 1 only, one
 # line on failure, no output left behind (-DGRANJET_FUZZ_MUTANTS=N for more or fewer mutants).
 set(GRANJET_FUZZ_MUTANTS 300 CACHE STRING "mutants of the fuzz test")

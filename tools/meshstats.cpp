@@ -16,7 +16,10 @@ int main(int argc, char** argv) {
       "(one per seed, one scene), with standard errors over seeds. Writes n, phi, the mean "
       "velocity, T_r, T_theta, T_z, T_g, the stress tensor in (r, theta, z), P, D_rz, R (with "
       "spin) and the velocity distributions to FILE, and one row per ring to a TSV beside it. "
-      "The trajectories need the per-particle virial (demrun --virial). Units: d, m, u0.",
+      "The trajectories need the per-particle virial (demrun --virial). An interrupted run (demrun's "
+      "finished = 0) is used as far as its frames go (also into the default window), with one "
+      "warning line, and counted in /parameters/meshstats inputs_unfinished (paths: "
+      "unfinished_inputs). Units: d, m, u0.",
       "meshstats run-s1.h5 run-s2.h5 --tmin 60 --tmax 170 -o mesh.h5"};
   auto setup = [&](CLI::App& app) {
     app.add_option("trajectories", spec.inputs, "demrun trajectories (TRAJ...), one per seed")

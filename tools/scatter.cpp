@@ -20,7 +20,9 @@ int main(int argc, char** argv) {
       "from the y axis) and v_n = <cos n phi>, n = 0..4. NORMALISATION: v_n = <cos n phi> "
       "(v_0 = 1), so dN/dphi = (N/2pi)(1 + 2 sum v_n cos n phi); not 2<cos n phi>. Values are "
       "pooled over all grains; *_sem are standard errors over seeds (0 with one seed). Also "
-      "records X = D_tar/D_jet and the eccentricity, and writes a one-row TSV beside the output.",
+      "records X = D_tar/D_jet and the eccentricity, and writes a one-row TSV beside the output. "
+      "An interrupted run (demrun's finished = 0) is used with what it recorded, with one warning "
+      "line, and counted in /parameters/scatter inputs_unfinished (paths: unfinished_inputs).",
       "scatter run1.h5 run2.h5 run3.h5 --tmin 60 --tmax 200 -o scatter.h5"};
   auto setup = [&](CLI::App& app) {
     app.add_option("trajectories", spec.inputs, "demrun trajectories (one per seed)")

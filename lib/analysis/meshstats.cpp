@@ -333,9 +333,10 @@ MeshStats compute_meshstats(const MeshStatsSpec& spec, const std::vector<Traject
     if (out.window.tmin > out.window.tmax)
       fail("the window [{:g}, {:g}] is empty: give --tmin and --tmax", out.window.tmin,
            out.window.tmax);
+    // (an interrupted run ends early by nature: it is used as far as it goes, with a warning)
     for (const auto& t : inputs) {
       const double t0 = t.times().front(), t1 = t.times().back();
-      if ((!spec.tmin && out.window.tmin < t0) || (!spec.tmax && out.window.tmax > t1))
+      if ((!spec.tmin && out.window.tmin < t0) || (!spec.tmax && out.window.tmax > t1 && !interrupted(t.file())))
         fail("{}: the default steady window [{:g}, {:g}] is outside the run's frames [{:g}, {:g}]:"
              " give --tmin and --tmax",
              t.path(), out.window.tmin, out.window.tmax, t0, t1);
@@ -635,6 +636,15 @@ void run_meshstats(const MeshStatsSpec& spec, const std::string& output, const i
                                   prov.tool, ms.window.tmin, ms.window.tmax, ms.window_source,
                                   ms.total_frames(), ms.frames.size(), ms.frames.size() == 1 ? "" : "s");
 
+  std::vector<const io::InputFile*> files;
+  for (const auto& t : inputs) files.push_back(&t.file());
+  const Unfinished unfinished = find_unfinished(files, prov.tool, [&](std::size_t k) {
+    return fmt::format("its frames end at t = {:g}; the fields use its {} frame{} in the window [{:g}, {:g}]{}",
+                       inputs[k].times().back(), ms.frames[k], ms.frames[k] == 1 ? "" : "s", ms.window.tmin,
+                       ms.window.tmax, inputs.size() > 1 ? ", pooled with the other seeds'" : "");
+  });
+  notes += unfinished.notes;
+
   // Seeds are independent runs: warn when two inputs share every seed (the same run twice).
   std::vector<std::string> seeds_of;
   for (const auto& t : inputs) {
@@ -679,6 +689,7 @@ void run_meshstats(const MeshStatsSpec& spec, const std::string& output, const i
   }
   p.set("jet_seeds", jet_seeds);
   p.set("inputs", paths);
+  unfinished.record(p);
   p.set("bins", static_cast<std::int64_t>(spec.bins));
   p.set("c_max", spec.c_max);
   p.set("tsv", tsv);

@@ -2,10 +2,12 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <limits>
 #include <set>
 
+#include "analysis/trajectory.hpp"
 #include "core/error.hpp"
 #include "io/tsv.hpp"
 
@@ -331,6 +333,12 @@ void run_scatter(const ScatterSpec& spec, const std::string& output, const io::P
     seeds.push_back(jet.has("seed") ? jet.real("seed") : NAN);
   }
   const ScatterResult r = analyse_scatter(samples, spec.bins);
+  std::vector<const io::InputFile*> inputs_of;
+  for (const auto& f : files) inputs_of.push_back(&f);
+  const Unfinished unfinished = find_unfinished(inputs_of, prov.tool, [&](std::size_t k) {
+    return fmt::format("its /scattered holds only the {} grain{} thrown off before it stopped{}", r.counts[k],
+                       r.counts[k] == 1 ? "" : "s", files.size() > 1 ? ", pooled with the other seeds'" : "");
+  });
 
   io::OutputFile out(output, prov);
   for (const auto& f : files) out.copy_parameters_from(f);
@@ -342,6 +350,7 @@ void run_scatter(const ScatterSpec& spec, const std::string& output, const io::P
   if (spec.tmin) par.set("tmin", *spec.tmin);
   if (spec.tmax) par.set("tmax", *spec.tmax);
   par.set("bins", spec.bins);
+  unfinished.record(par);
   par.set("v_n_normalisation", "v_n = <cos n phi> (v_0 = 1); dN/dphi = (N/2pi)(1 + 2 sum v_n cos n phi)");
   par.set("phi_convention", "azimuth of the velocity, atan2(v_x, v_y), from the y axis");
   par.set("sem_convention", "over seeds: sample std of per-seed values / sqrt(seeds); 0 with one seed");
@@ -400,6 +409,8 @@ void run_scatter(const ScatterSpec& spec, const std::string& output, const io::P
   io::TsvFile tsv(io::tsv_beside(output), head, {row});
   out.commit();
   tsv.commit();
+  // Warnings once the outputs are in place, so that a failure up to the last write is one line.
+  std::fputs(unfinished.notes.c_str(), stderr);
 }
 
 }  // namespace gj::analysis

@@ -143,6 +143,39 @@ void require_same_scene(const std::vector<Trajectory>& inputs) {
   }
 }
 
+std::optional<std::string> interrupted(const io::InputFile& in) {
+  const auto finished = h5::read_attr(in.root(), "finished");
+  if (!finished) return std::nullopt;
+  const auto* i = std::get_if<std::int64_t>(&*finished);
+  const auto* x = std::get_if<double>(&*finished);
+  if (!(i && *i == 0) && !(x && *x == 0)) return std::nullopt;
+  const auto reason = h5::read_attr(in.root(), "stop_reason");
+  const auto* text = reason ? std::get_if<std::string>(&*reason) : nullptr;
+  if (!text || text->empty()) return std::string("unknown");
+  std::string one_line = *text;  // the warning stays one line whatever the file says
+  std::replace_if(one_line.begin(), one_line.end(), [](char c) { return c == '\n' || c == '\r'; }, ' ');
+  return one_line;
+}
+
+void Unfinished::record(Parameters& p) const {
+  std::string list;
+  for (const auto& path : paths) list += (list.empty() ? "" : " ") + path;
+  p.set("inputs_unfinished", static_cast<std::int64_t>(paths.size()));
+  p.set("unfinished_inputs", list);
+}
+
+Unfinished find_unfinished(const std::vector<const io::InputFile*>& inputs, const std::string& tool,
+                           const std::function<std::string(std::size_t)>& consequence) {
+  Unfinished u;
+  for (std::size_t k = 0; k < inputs.size(); ++k)
+    if (const auto reason = interrupted(*inputs[k])) {
+      u.paths.push_back(inputs[k]->path());
+      u.notes += fmt::format("{}: warning: {} is an interrupted run (finished = 0, stop_reason: {}): {}\n", tool,
+                             inputs[k]->path(), *reason, consequence(k));
+    }
+  return u;
+}
+
 std::vector<std::size_t> for_each_frame(const std::vector<Trajectory>& inputs,
                                         const TimeWindow& window, const FrameRequest& req,
                                         const std::function<void(const Frame&)>& visit) {

@@ -95,6 +95,26 @@ std::vector<Trajectory> open_trajectories(const std::vector<std::string>& paths)
 // `seed`, `command_line` and `version`. The message names both files and the first difference.
 void require_same_scene(const std::vector<Trajectory>& inputs);
 
+// demrun marks a run that stopped early (a signal, or a guard such as the overlap limit) with
+// the root attributes finished = 0 and stop_reason; its frames end where it stopped. Returns
+// the stop reason of such a run ("unknown" if it has none), nullopt for a finished run or a
+// file without the attribute (not demrun's).
+std::optional<std::string> interrupted(const io::InputFile& in);
+
+// The inputs of an analysis that are interrupted runs: one warning line each,
+// "TOOL: warning: PATH is an interrupted run (finished = 0, stop_reason: ...): CONSEQUENCE",
+// printed by the tool once its outputs are in place, and recorded in its /parameters/<tool>.
+struct Unfinished {
+  std::vector<std::string> paths;
+  std::string notes;  // the warning lines, each ending in a newline
+  // /parameters: inputs_unfinished = how many inputs stopped early, and unfinished_inputs =
+  // their paths, space-separated ("" when none).
+  void record(Parameters& p) const;
+};
+// `consequence(k)` says what the interruption of input k means for this tool's results.
+Unfinished find_unfinished(const std::vector<const io::InputFile*>& inputs, const std::string& tool,
+                           const std::function<std::string(std::size_t)>& consequence);
+
 // The frame loop: for each input in order, for each of its frames in the window in file order,
 // reads the frame and calls visit(frame). One frame is in memory at a time.
 // Returns the number of frames visited per input.
