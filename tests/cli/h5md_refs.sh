@@ -75,4 +75,22 @@ check nullref.h5 >nullref.txt; [ $? = 1 ] && grep -q "NULL object reference" nul
 check wrongref.h5 >wrongref.txt; [ $? = 1 ] && grep -q "not the group /particles/wall" wrongref.txt && ok \
   || bad "the checker does not see a reference to the wrong group: $(cat wrongref.txt)"
 
+# demrun refuses a wall whose links name another particle group, with one line and no output;
+# a wall whose references are NULL (as copies of earlier versions had them) still gives an
+# output whose references resolve.
+"$py" - <<'PY' || bad "could not write the walls with other references"
+import shutil, h5py
+shutil.copyfile("wall.h5", "wall-other.h5"); shutil.copyfile("wall.h5", "wall-null.h5")
+with h5py.File("wall-other.h5", "r+") as f:
+    f["connectivity/wall_links"].attrs["particles_group"] = f["h5md"].ref
+with h5py.File("wall-null.h5", "r+") as f:
+    for k in ("wall_links", "wall_rest_length"):
+        f["connectivity/" + k].attrs.create("particles_group", h5py.Reference(), dtype=h5py.ref_dtype)
+PY
+"$D" --jet jet.h5 --wall wall-other.h5 --t-end 1 --progress none -o other.h5 2>other.err
+[ $? = 1 ] && [ "$(wc -l <other.err)" = 1 ] && grep -q "^demrun: wall-other.h5: /connectivity/wall_links has particles_group /h5md" other.err \
+  && [ ! -e other.h5 ] && ok || { bad "a wall linking another group is not refused"; cat other.err; }
+run wall-null "$D" --jet jet.h5 --wall wall-null.h5 --t-end 1 --progress none -o null.h5
+check --expect null.h5=2 null.h5 && ok || bad "null.h5: object references do not resolve (above)"
+
 summary "h5md refs"
