@@ -23,8 +23,9 @@ int main(int argc, char** argv) {
     app.add_option("--aspect", spec.aspect, "aspect ratio l >= 1 of the ellipse (long axis along x)")
         ->check(gj::cli::in_range(1, 1000))->capture_default_str()
         ->needs(o_area);
-    o_length = app.add_option("--length", length, "extent of the jet along z [d]")
-                   ->check(gj::cli::positive());
+    o_length = app.add_option("--length", length, "extent of the jet along z [d]; gap + length <= 999999 "
+                                                  "(demrun's bound on positions is 1e6 d)")
+                   ->check(gj::cli::above(0, gj::scene::kMaxTop));
     o_count = app.add_option("--count", count, "number of grains, instead of --length")
                   ->check(CLI::PositiveNumber);
     o_diameter->excludes(o_area);
@@ -34,8 +35,9 @@ int main(int argc, char** argv) {
     gj::cli::add_seed(app, spec.seed, "the vacancies");
     app.add_option("--speed", spec.speed, "incident speed along -z [u0]")
         ->check(gj::cli::in_range(0, 1000))->capture_default_str();
-    app.add_option("--gap", spec.gap, "gap between the lowest grain surface and z = 0 [d]")
-        ->check(gj::cli::in_range(0, 1e6))->capture_default_str();
+    app.add_option("--gap", spec.gap, "gap between the lowest grain surface and z = 0 [d]; gap + length "
+                                      "<= 999999 (also the length --count takes)")
+        ->check(gj::cli::in_range(0, gj::scene::kMaxTop))->capture_default_str();
     gj::cli::add_output(app, output);
   };
   auto run = [&](const gj::io::Provenance& prov) {

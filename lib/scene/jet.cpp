@@ -29,12 +29,16 @@ void JetSpec::validate() const {
   if (area) check(*area > 0 && *area <= 1e8, "--area", *area, "must be in (0, 1e8]");
   check(aspect >= 1 && aspect <= 1e3, "--aspect", aspect, "must be in [1, 1000]");
   if (diameter && aspect != 1) throw UsageError("--aspect needs --area (a circular jet has aspect 1)");
-  if (length) check(*length > 0 && *length <= 1e6, "--length", *length, "must be in (0, 1e6]");
+  if (length) check(*length > 0 && *length <= kMaxTop, "--length", *length, "must be in (0, 999999]");
   if (count && (*count < 1 || *count > kMaxSites))
     fail("--count {} is out of range: must be in [1, {}]", *count, kMaxSites);
   check(fill > 0 && fill <= 1, "--fill", fill, "must be in (0, 1]");
   check(speed >= 0 && speed <= 1e3, "--speed", speed, "must be in [0, 1000]");
-  check(gap >= 0 && gap <= 1e6, "--gap", gap, "must be in [0, 1e6]");
+  check(gap >= 0 && gap <= kMaxTop, "--gap", gap, "must be in [0, 999999]");
+  if (length && gap + *length > kMaxTop)
+    fail("--gap {:g} with --length {:g} is out of range: gap + length must be at most 999999 d (demrun "
+         "refuses positions beyond 1e6 d)",
+         gap, *length);
 }
 
 std::pair<double, double> semi_axes(const JetSpec& spec) {
@@ -85,6 +89,10 @@ Jet build_jet(const JetSpec& spec) {
     // plane's share chosen at random so that the top layer stays uniform.
     std::vector<Eigen::Vector3d> plane;
     for (;;) {
+      if (spec.gap + (planes + 1) * kHalf > kMaxTop)
+        fail("--count {} with --gap {:g} is out of range: the jet would reach beyond gap + length = 999999 d "
+             "(demrun refuses positions beyond 1e6 d; a wider cross-section holds the grains in less length)",
+             *spec.count, spec.gap);
       plane.clear();
       plane_sites(planes, ax, by, z0 + planes * kHalf, plane);
       if (plane.empty()) fail("the cross-section is too small to hold a lattice site");

@@ -16,6 +16,13 @@ namespace gj::scene {
 
 inline constexpr double kPhiFcc = 0.74048048969306104;  // pi / (3 sqrt 2)
 
+// demrun refuses a jet with a position coordinate beyond 1e6 d (check_state in lib/dem/run.cpp:
+// the cell list's integer coordinates). jetgen keeps every grain inside it: the lowest surface
+// at --gap and the jet's extent along z (--length, or the length --count takes) must end by
+// kMaxTop, so that the highest centre, below gap + length + 1/2, stays within the bound.
+inline constexpr double kPositionBound = 1e6;
+inline constexpr double kMaxTop = kPositionBound - 1;  // gap + length <= 999999 d
+
 struct JetSpec {
   std::optional<double> diameter;       // circular cross-section, in d
   std::optional<double> area;           // elliptical cross-section: area in d^2 ...
@@ -26,6 +33,7 @@ struct JetSpec {
   std::uint64_t seed = 1;
   double speed = 1.0;                   // in u0
   double gap = 1.0;                     // lowest grain surface above z = 0, in d
+                                        // (gap + length <= kMaxTop)
 
   // Throws UsageError for missing/conflicting choices, InputError for values out of range.
   void validate() const;
