@@ -65,6 +65,12 @@ add_test(NAME "cli: unfinished inputs" COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/
          ${CMAKE_BINARY_DIR}/bin ${CMAKE_BINARY_DIR}/cli-unfinished ${GRANJET_PYTHON})
 set_tests_properties("cli: unfinished inputs" PROPERTIES LABELS cli)
 
+# Ranges the tools agree on: jetgen makes only what demrun accepts (positions within 1e6 d), and
+# scatter --help, fitkin psi0's refusal and its fit state one minimum count of points.
+add_test(NAME "cli: ranges" COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/ranges.sh
+         ${CMAKE_BINARY_DIR}/bin ${CMAKE_BINARY_DIR}/cli-ranges ${GRANJET_PYTHON})
+set_tests_properties("cli: ranges" PROPERTIES LABELS cli)
+
 # Seeded mutation fuzzing of every reader (tests/fuzz/fuzz_readers.py): exit 0 or 1 only, one
 # line on failure, no output left behind (-DGRANJET_FUZZ_MUTANTS=N for more or fewer mutants).
 set(GRANJET_FUZZ_MUTANTS 300 CACHE STRING "mutants of the fuzz test")

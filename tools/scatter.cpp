@@ -4,6 +4,7 @@
 // the grain's velocity from the y axis. Standard errors are over seeds (0 with one seed).
 #include "analysis/scatter.hpp"
 #include "cli/cli.hpp"
+#include "theory/fit.hpp"
 
 int main(int argc, char** argv) {
   gj::analysis::ScatterSpec spec;
@@ -22,7 +23,12 @@ int main(int argc, char** argv) {
       "pooled over all grains; *_sem are standard errors over seeds (0 with one seed). Also "
       "records X = D_tar/D_jet and the eccentricity, and writes a one-row TSV beside the output. "
       "An interrupted run (demrun's finished = 0) is used with what it recorded, with one warning "
-      "line, and counted in /parameters/scatter inputs_unfinished (paths: unfinished_inputs).",
+      "line, and counted in /parameters/scatter inputs_unfinished (paths: unfinished_inputs). "
+      "fitkin psi0 fits psi0(X) to scatter outputs at " + std::to_string(gj::theory::kPsi0Constants) +
+      " or more distinct X, " + std::to_string(gj::theory::fit_points_needed(gj::theory::kPsi0Constants, true)) +
+      " or more in all where each pools 2 or more seeds (psi0_sem > 0, a weighted fit), " +
+      std::to_string(gj::theory::fit_points_needed(gj::theory::kPsi0Constants, false)) +
+      " where one has a single seed (psi0_sem = 0: unweighted).",
       "scatter run1.h5 run2.h5 run3.h5 --tmin 60 --tmax 200 -o scatter.h5"};
   auto setup = [&](CLI::App& app) {
     app.add_option("trajectories", spec.inputs, "demrun trajectories (one per seed)")

@@ -52,7 +52,7 @@ FitResult levenberg_marquardt(const Model& f, const std::vector<double>& x,
       fail("fit: point {} is not finite (x = {:g}, y = {:g})", i, x[i], y[i]);
     if (weighted && !(sigma[i] > 0)) weighted = false;
   }
-  const Eigen::Index need = weighted ? np + 1 : np + 2;
+  const Eigen::Index need = fit_points_needed(static_cast<int>(np), weighted);
   if (n < need)
     fail("fit: {} points for {} parameters; need at least {}{}", n, np, need,
          weighted ? "" : " (unweighted: some standard error is 0, e.g. one seed per point)");

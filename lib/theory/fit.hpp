@@ -24,6 +24,13 @@ struct FitResult {
   bool weighted = false;
 };
 
+// The points a fit of `parameters` constants needs: one more than the constants (a degree of
+// freedom), two more unweighted (the residual variance chi2/dof that scales the covariance
+// needs its own). fitkin psi0 refuses fewer inputs with this count before it fits.
+constexpr int fit_points_needed(int parameters, bool weighted) { return parameters + (weighted ? 1 : 2); }
+// psi0(X) has 3 constants: as many distinct X, and fit_points_needed(kPsi0Constants, ...) points.
+inline constexpr int kPsi0Constants = 3;
+
 // Minimises sum_i ((y_i - f(x_i; p)) / sigma_i)^2 from p0 by Levenberg-Marquardt with a
 // central-difference Jacobian. `sigma` empty, or any sigma_i <= 0, means unweighted (see
 // FitResult::weighted). Throws InputError if there are no more points than parameters (fewer

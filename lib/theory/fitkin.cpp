@@ -239,9 +239,15 @@ void run_fit_psi0(const Psi0FitSpec& spec, const std::string& output, const io::
     if (!(X.back() > 0)) fail("{}: /scatter/X = {:g} must be > 0", in.path(), X.back());
     if (sem.back() < 0) fail("{}: /scatter/psi0_sem = {:g} is negative", in.path(), sem.back());
   }
-  if (std::set<double>(X.begin(), X.end()).size() < 3)
-    fail("fit: psi0(X) has 3 constants; give scatter outputs at 3 or more distinct X (got {})",
-         std::set<double>(X.begin(), X.end()).size());
+  // The fit's own count (fit_points_needed), said up front with what it means for scatter.
+  const auto distinct = std::set<double>(X.begin(), X.end()).size();
+  const bool all_sem = std::all_of(sem.begin(), sem.end(), [](double s) { return s > 0; });
+  const auto need = static_cast<std::size_t>(fit_points_needed(kPsi0Constants, all_sem));
+  if (distinct < static_cast<std::size_t>(kPsi0Constants) || X.size() < need)
+    fail("fit: psi0(X) has {} constants; give scatter outputs at {} or more distinct X, {} or more in all ({} "
+         "where every psi0_sem > 0, i.e. 2+ seeds each; {} where one is 0, as with one seed) (got {} at {} X)",
+         kPsi0Constants, kPsi0Constants, need, fit_points_needed(kPsi0Constants, true),
+         fit_points_needed(kPsi0Constants, false), X.size(), distinct);
   const FitResult r = fit_psi0(X, psi0, sem);
 
   io::OutputFile out(output, prov);

@@ -282,12 +282,15 @@ def make_bases(args, work):
          "-o", b["traj"])
     tool("meshstats", b["traj"], "--tmin", "1", "--tmax", "12", "-o", b["mesh"])
     tool("scatter", b["traj"], "-o", b["scatter"])
-    # fitkin psi0 needs three distinct X: the scatter output at X and two copies at other X.
-    for k, x in (("scatter2", 2.0), ("scatter3", 3.5)):
+    # fitkin psi0 fits 3 constants to one-seed outputs (psi0_sem = 0, unweighted): it needs 5
+    # points at 3 or more distinct X, so the mutant goes with four copies at other X, on a curve
+    # psi0(X), for the fit to run on what the mutant's reading leaves.
+    for k, x in (("scatter2", 2.0), ("scatter3", 3.5), ("scatter4", 5.0), ("scatter5", 7.0)):
         b[k] = os.path.join(d, f"{k}.h5")
         shutil.copyfile(b["scatter"], b[k])
         with h5py.File(b[k], "r+") as f:
             f["scatter/X"][()] = x
+            f["scatter/psi0"][()] = np.sqrt(1.25 ** 2 * (1 - np.exp(-0.49 * x * x / 1.25 ** 2))) + 0.05
     return b
 
 
@@ -305,7 +308,7 @@ def commands(kind, m, out, b, rng):
         return [["meshstats", m, "-o", out] + window, ["scatter", m, "-o", out]]
     if kind == "mesh":
         return [["fitkin", rng.choice(["eos", "viscosity", "yield"]), m, "-o", out]]
-    return [["fitkin", "psi0", m, b["scatter2"], b["scatter3"], "-o", out]]
+    return [["fitkin", "psi0", m, b["scatter2"], b["scatter3"], b["scatter4"], b["scatter5"], "-o", out]]
 
 
 def check_run(argv, bin_dir, out_dir, env, timeout):
