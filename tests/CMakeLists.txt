@@ -74,6 +74,23 @@ set_tests_properties("cli: usage" PROPERTIES LABELS cli)
 add_test(NAME "cli: words" COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/words.sh
          ${CMAKE_BINARY_DIR}/bin ${CMAKE_BINARY_DIR}/cli-words ${GRANJET_PYTHON})
 set_tests_properties("cli: words" PROPERTIES LABELS cli SKIP_RETURN_CODE 77)
+# Every object reference in every file the tools write resolves within that file (H5MD's
+# particles_group of /connectivity names /particles/wall of the same file).
+add_test(NAME "cli: h5md refs" COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/h5md_refs.sh
+         ${CMAKE_BINARY_DIR}/bin ${CMAKE_BINARY_DIR}/cli-h5md-refs ${GRANJET_PYTHON})
+set_tests_properties("cli: h5md refs" PROPERTIES LABELS cli)
+
+# Interrupted runs (finished = 0) given to meshstats and scatter: a warning line each, outputs
+# written, the count recorded in /parameters.
+add_test(NAME "cli: unfinished inputs" COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/unfinished.sh
+         ${CMAKE_BINARY_DIR}/bin ${CMAKE_BINARY_DIR}/cli-unfinished ${GRANJET_PYTHON})
+set_tests_properties("cli: unfinished inputs" PROPERTIES LABELS cli)
+
+# Ranges the tools agree on: jetgen makes only what demrun accepts (positions within 1e6 d), and
+# scatter --help, fitkin psi0's refusal and its fit state one minimum count of points.
+add_test(NAME "cli: ranges" COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/ranges.sh
+         ${CMAKE_BINARY_DIR}/bin ${CMAKE_BINARY_DIR}/cli-ranges ${GRANJET_PYTHON})
+set_tests_properties("cli: ranges" PROPERTIES LABELS cli)
 
 # Seeded mutation fuzzing of every reader (tests/fuzz/fuzz_readers.py): exit 0 or 1 only, one
 # line on failure, no output left behind (-DGRANJET_FUZZ_MUTANTS=N for more or fewer mutants).
