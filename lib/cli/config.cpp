@@ -57,13 +57,15 @@ const std::vector<KeyRule>& rules_of(const std::string& tool) {
       {"meshstats",
        {{R::derived, "window", ""}, {R::derived, "dr", ""}, {R::derived, "seeds", ""},
         {R::derived, "frames", ""}, {R::derived, "jet_seeds", ""}, {R::derived, "inputs", ""},
-        {R::derived, "plateau_*", ""}, {R::derived, "steady_*", ""}}},
+        {R::derived, "plateau_*", ""}, {R::derived, "steady_*", ""},
+        {R::derived, "inputs_unfinished", ""}, {R::derived, "unfinished_inputs", ""}}},
       {"scatter",
        {{R::derived, "inputs", ""}, {R::derived, "seeds", ""}, {R::derived, "v_n_normalisation", ""},
-        {R::derived, "phi_convention", ""}, {R::derived, "sem_convention", ""}}},
+        {R::derived, "phi_convention", ""}, {R::derived, "sem_convention", ""},
+        {R::derived, "inputs_unfinished", ""}, {R::derived, "unfinished_inputs", ""}}},
       {"fitkin",
        {{R::derived, "inputs", ""}, {R::derived, "model", ""}, {R::derived, "weights", ""},
-        {R::derived, "ring_band", ""}}},
+        {R::derived, "ring_band", ""}, {R::derived, "branch", ""}, {R::derived, "bootstrap_method", ""}}},
   };
   static const std::vector<KeyRule> none;
   const auto it = table.find(tool);
