@@ -4,14 +4,13 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 #include <iostream>
 #include <limits>
 
 #include <Eigen/Dense>
-#include <unistd.h>
 
 #include "core/error.hpp"
+#include "io/tsv.hpp"
 
 namespace gj::analysis {
 
@@ -516,9 +515,8 @@ std::string num(double x) {
   return fmt::format("{:.10g}", x);
 }
 
-void write_tsv(const MeshStats& ms, const std::string& path) {
-  std::ofstream out(path);
-  if (!out) fail("{}: cannot create the TSV file", path);
+// The TSV table (one row per ring), under a temporary name until commit().
+io::TsvFile write_tsv(const MeshStats& ms, const std::string& path) {
   const auto r = ms.mesh.r_edges();
   std::vector<std::string> head{"ring", "r_in", "r_out", "r_mid", "samples"};
   const char* comp[3] = {"r", "t", "z"};  // t = theta
@@ -536,22 +534,21 @@ void write_tsv(const MeshStats& ms, const std::string& path) {
     }
   }
   for (int i = 0; i < 3; ++i) head.push_back(fmt::format("flatness_{}", kAxis[i]));
-  for (std::size_t c = 0; c < head.size(); ++c) out << (c ? "\t" : "") << head[c];
-  out << "\n";
+  std::vector<std::vector<std::string>> rows;
   for (int k = 0; k < ms.mesh.rings; ++k) {
     const auto ks = static_cast<std::size_t>(k);
-    out << k << "\t" << num(r[ks]) << "\t" << num(r[ks + 1]) << "\t" << num((r[ks] + r[ks + 1]) / 2)
-        << "\t" << ms.samples[ks];
+    std::vector<std::string> row{std::to_string(k), num(r[ks]), num(r[ks + 1]), num((r[ks] + r[ks + 1]) / 2),
+                                 std::to_string(ms.samples[ks])};
     for (const auto& f : ms.fields)
       for (int e = 0; e < f.width; ++e) {
         const std::size_t idx = ks * static_cast<std::size_t>(f.width) + static_cast<std::size_t>(e);
-        out << "\t" << num(f.value[idx]) << "\t" << num(f.sem[idx]);
+        row.push_back(num(f.value[idx]));
+        row.push_back(num(f.sem[idx]));
       }
-    for (int i = 0; i < 3; ++i) out << "\t" << num(ms.flatness_rings[3 * ks + static_cast<std::size_t>(i)]);
-    out << "\n";
+    for (int i = 0; i < 3; ++i) row.push_back(num(ms.flatness_rings[3 * ks + static_cast<std::size_t>(i)]));
+    rows.push_back(std::move(row));
   }
-  out.close();
-  if (!out) fail("{}: writing failed (disk full?)", path);
+  return io::TsvFile(path, head, rows);
 }
 
 void write_h5(const MeshStats& ms, io::OutputFile& out) {
@@ -701,25 +698,10 @@ void run_meshstats(const MeshStatsSpec& spec, const std::string& output, const i
   out.write_parameters(p);
   write_h5(ms, out);
 
-  // The TSV under a temporary name beside it, renamed once the HDF5 file is in place.
-  const std::filesystem::path tp(tsv);
-  std::string tmp_name(1, '.');
-  tmp_name.append(tp.filename().string()).append(".tmp.").append(std::to_string(::getpid()));
-  const std::filesystem::path tmp =
-      (tp.has_parent_path() ? tp.parent_path() : std::filesystem::path(".")) / tmp_name;
-  try {
-    write_tsv(ms, tmp.string());
-    out.commit();
-  } catch (...) {
-    std::remove(tmp.string().c_str());
-    throw;
-  }
-  std::error_code ec;
-  std::filesystem::rename(tmp, tp, ec);
-  if (ec) {
-    std::remove(tmp.string().c_str());
-    fail("{}: cannot rename the finished TSV into place: {}", tsv, ec.message());
-  }
+  // The TSV beside it, renamed once the HDF5 file is in place.
+  io::TsvFile table = write_tsv(ms, tsv);
+  out.commit();
+  table.commit();
   std::cerr << notes;
 }
 

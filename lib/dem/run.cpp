@@ -21,6 +21,7 @@
 #include "dem/simulation.hpp"
 #include "io/atomic.hpp"
 #include "io/background.hpp"
+#include "scene/jet.hpp"
 #include "scene/wall.hpp"
 
 namespace gj::dem {
@@ -218,7 +219,7 @@ void write_matrix(hid_t g, const std::string& name, const Eigen::Matrix3Xd& m) {
 // Finite values, and positions and velocities within 1e6 (d, u0): far beyond any scene, and far
 // from the magnitudes where the cell list's integer cell coordinates overflow (a NaN or 1e308
 // there is undefined behaviour, not an error message).
-void check_state(const Eigen::Matrix3Xd& m, const std::string& what, double limit = 1e6) {
+void check_state(const Eigen::Matrix3Xd& m, const std::string& what, double limit = scene::kPositionBound) {
   for (Eigen::Index i = 0; i < m.cols(); ++i)
     if (!m.col(i).allFinite() || m.col(i).cwiseAbs().maxCoeff() > limit)
       fail("{}: particle {} has a non-finite value or one beyond {:g} ({} {} {})", what, i, limit, m(0, i), m(1, i), m(2, i));
@@ -276,7 +277,7 @@ Eigen::Matrix3Xd read_matrix(const io::InputFile& in, const std::string& name, E
     fail("{}: /checkpoint/{} must be [{}][3]", in.path(), name, n);
   Eigen::Matrix3Xd m = Eigen::Map<const Eigen::Matrix3Xd>(v.data(), 3, n);
   const bool bounded = name == "x" || name == "v" || name == "v_prev";
-  check_state(m, fmt::format("{}: /checkpoint/{}", in.path(), name), bounded ? 1e6 : HUGE_VAL);
+  check_state(m, fmt::format("{}: /checkpoint/{}", in.path(), name), bounded ? scene::kPositionBound : HUGE_VAL);
   return m;
 }
 

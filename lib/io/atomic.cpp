@@ -40,6 +40,15 @@ std::string temporary_beside(const std::string& final_path) {
   return temporary_name(final_path, ::getpid());
 }
 
+std::string final_name(const std::string& path) {
+  const std::filesystem::path p(path);
+  const std::string name = p.filename().string(), tail = ".tmp." + std::to_string(::getpid());
+  if (name.size() <= tail.size() + 1 || name[0] != '.' || name.compare(name.size() - tail.size(), tail.size(), tail) != 0)
+    return path;
+  const std::string final = name.substr(1, name.size() - tail.size() - 1);
+  return (p.has_parent_path() ? p.parent_path() / final : std::filesystem::path(final)).string();
+}
+
 std::string temporary_name(const std::string& final_path, long pid) {
   const std::filesystem::path p(final_path);
   std::string name(1, '.');

@@ -16,6 +16,9 @@ namespace gj::io {
 std::string temporary_beside(const std::string& final_path);
 // The temporary name that process `pid` writes `final_path` under.
 std::string temporary_name(const std::string& final_path, long pid);
+// The final name of a temporary this process writes (for messages: a user knows the name they
+// gave, not its temporary); any other path unchanged.
+std::string final_name(const std::string& path);
 
 // A file named on the command line and the option that named it ("-o", "--jet", "trajectory").
 struct NamedPath {

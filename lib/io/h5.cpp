@@ -5,6 +5,7 @@
 #include <cstring>
 
 #include "core/error.hpp"
+#include "io/atomic.hpp"
 
 namespace gj::h5 {
 
@@ -84,7 +85,7 @@ std::string where(hid_t loc, const std::string& name) {
     if (path.empty() || path.back() != '/') path += '/';
     path += name;
   }
-  return fmt::format("{}:{}", file, path.empty() ? "/" : path);
+  return fmt::format("{}:{}", io::final_name(file), path.empty() ? "/" : path);
 }
 
 bool exists(hid_t loc, const std::string& path) {

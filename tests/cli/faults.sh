@@ -112,6 +112,7 @@ full() {  # LIMIT_KIB OUTPUT PATTERN CMD...: exit 1, one line matching PATTERN, 
   # one error line, the last (meshstats says which window it used before it writes)
   [ "$(grep -c -- "$pat" full.err)" = 1 ] && tail -1 full.err | grep -q -- "$pat" \
     || { bad "disk full: not one line '$pat': $*"; cat full.err; return; }
+  ! grep -q '\.tmp\.' full.err || { bad "disk full: the message names a temporary: $*"; cat full.err; return; }
   [ -z "$(ls -A | grep -F "$base" | grep -v '\.err$')" ] || { bad "disk full left files: $(ls -A | grep -F "$base")"; return; }
   ok
 }
