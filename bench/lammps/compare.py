@@ -10,6 +10,13 @@ so z is not Gaussian: under the hypothesis of equal means it follows roughly Stu
 2 (S - 1) degrees of freedom (Welch, equal spreads), whose expected share beyond |z| = 2 and 3
 is printed beside the measured one.
 
+With --X-blocks (meshstats of each seed over each of several consecutive parts of the window)
+and --X-block-scatter (scatter likewise), a second z per entry, z_blocks, compares the means over
+those blocks with their errors over blocks: B blocks per engine, 2 (B - 1) degrees of freedom,
+and so a sharper test where the blocks are independent. Whether they are shows in the ratio of
+the errors over blocks to those over seeds, which is near 1 for independent blocks (printed: its
+median over the entries) and below 1 where neighbouring blocks are correlated.
+
 Writes PREFIX.tsv (one row per quantity and ring), PREFIX.md (the tables in Markdown) and
 PREFIX.png (the profiles of both engines with error bars), and prints the Markdown.
 
@@ -51,8 +58,26 @@ def sem(values):
     return float(np.std(v, ddof=1) / math.sqrt(len(v))) if len(v) > 1 else 0.0
 
 
+def read_mesh(path):
+    with h5py.File(path, "r") as f:
+        if f.attrs.get("complete") != 1:
+            raise SystemExit(f"compare: {path}: incomplete file")
+        d = {k: f[f"fields/{k}"][()] for k in f["fields"] if k != "samples"}
+        d["flatness_rings"] = f["vdf/flatness_rings"][()]
+    return d
+
+
+def value_of(d, how):
+    """The per-ring values of one quantity in one meshstats file (read_mesh), or None."""
+    if how[0] == "flat":
+        return d["flatness_rings"][:, how[1]]
+    if how[0] == "sigma":
+        return d["sigma"][:, how[1], how[2]]
+    return d.get(how[0])
+
+
 class Engine:
-    def __init__(self, name, mesh, seeds, scatter):
+    def __init__(self, name, mesh, seeds, scatter, blocks=None, block_scatter=None):
         self.name = name
         with h5py.File(mesh, "r") as f:
             if f.attrs.get("complete") != 1:
@@ -77,6 +102,21 @@ class Engine:
             self.psi0_seed = g["psi0_seed"][()]
             self.psi_mean, self.psi_mean_sem = float(g["psi_mean"][()]), float(g["psi_mean_sem"][()])
             self.scattered = int(np.sum(g["counts"][()]))
+        self.blocks = [read_mesh(p) for p in blocks or []]
+        self.block_psi0 = []
+        for p in block_scatter or []:
+            with h5py.File(p, "r") as f:
+                self.block_psi0.append(float(f["scatter/psi0"][()]))
+
+    def block_stat(self, how):
+        """Mean and standard error over the blocks of one quantity per ring (None without blocks)."""
+        if not self.blocks:
+            return None
+        vals = [value_of(b, how) for b in self.blocks]
+        if any(v is None for v in vals):
+            return None
+        v = np.array(vals, float)
+        return v.mean(axis=0), v.std(axis=0, ddof=1) / math.sqrt(len(v))
 
     def get(self, how):
         if how[0] == "flat":
@@ -104,41 +144,57 @@ def main():
         ap.add_argument(f"--{e}-mesh", required=True)
         ap.add_argument(f"--{e}-seeds", nargs="+", required=True)
         ap.add_argument(f"--{e}-scatter", required=True)
+        ap.add_argument(f"--{e}-blocks", nargs="+", default=[])
+        ap.add_argument(f"--{e}-block-scatter", nargs="+", default=[])
     ap.add_argument("-o", "--output", required=True, help="prefix of the .tsv, .md and .png files")
     a = ap.parse_args()
-    A = Engine(a.a_name, a.a_mesh, a.a_seeds, a.a_scatter)
-    B = Engine(a.b_name, a.b_mesh, a.b_seeds, a.b_scatter)
+    A = Engine(a.a_name, a.a_mesh, a.a_seeds, a.a_scatter, a.a_blocks, a.a_block_scatter)
+    B = Engine(a.b_name, a.b_mesh, a.b_seeds, a.b_scatter, a.b_blocks, a.b_block_scatter)
     if not np.allclose(A.r, B.r):
         raise SystemExit("compare: the two meshes differ")
     S = min(A.nseeds, B.nseeds)
     dof = 2 * (S - 1)
+    nb = min(len(A.blocks), len(B.blocks))
+    dof_b = 2 * (nb - 1)
 
-    rows = []  # (quantity, ring, r, a, a_sem, b, b_sem, diff, z)
+    def zval(va, sa, vb, sb):
+        se = math.hypot(sa, sb)
+        return (vb - va) / se if se > 0 and np.isfinite(vb - va) else float("nan")
+
+    nan = float("nan")
+    rows = []  # (quantity, ring, r, a, a_sem, b, b_sem, diff, z, z_blocks, sem ratios a, b)
     for label, how in MAIN + MORE:
         ga, gb = A.get(how), B.get(how)
         if ga is None or gb is None:
             continue
+        ba, bb = A.block_stat(how), B.block_stat(how)
         for k in range(len(A.r)):
             va, sa, vb, sb = ga[0][k], ga[1][k], gb[0][k], gb[1][k]
-            se = math.hypot(sa, sb)
-            z = (vb - va) / se if se > 0 and np.isfinite(vb - va) else float("nan")
-            rows.append((label, k, A.r[k], va, sa, vb, sb, vb - va, z))
+            zb, qa, qb = nan, nan, nan
+            if ba is not None and bb is not None:
+                zb = zval(ba[0][k], ba[1][k], bb[0][k], bb[1][k])
+                qa = ba[1][k] / sa if sa > 0 else nan
+                qb = bb[1][k] / sb if sb > 0 else nan
+            rows.append((label, k, A.r[k], va, sa, vb, sb, vb - va, zval(va, sa, vb, sb), zb, qa, qb))
     for axis, k in AX.items():
         va, sa = A.flat_pooled[k], A.flat_pooled_sem[k]
         vb, sb = B.flat_pooled[k], B.flat_pooled_sem[k]
-        se = math.hypot(sa, sb)
-        rows.append((f"flatness_{axis}", "target", float("nan"), va, sa, vb, sb, vb - va,
-                     (vb - va) / se if se > 0 else float("nan")))
-    se = math.hypot(A.psi0_sem, B.psi0_sem)
-    rows.append(("psi0", "-", float("nan"), A.psi0, A.psi0_sem, B.psi0, B.psi0_sem, B.psi0 - A.psi0,
-                 (B.psi0 - A.psi0) / se if se > 0 else float("nan")))
-    se = math.hypot(A.psi_mean_sem, B.psi_mean_sem)
-    rows.append(("psi_mean", "-", float("nan"), A.psi_mean, A.psi_mean_sem, B.psi_mean, B.psi_mean_sem,
-                 B.psi_mean - A.psi_mean, (B.psi_mean - A.psi_mean) / se if se > 0 else float("nan")))
+        rows.append((f"flatness_{axis}", "target", nan, va, sa, vb, sb, vb - va, zval(va, sa, vb, sb), nan, nan, nan))
+    zb, qa, qb = nan, nan, nan
+    if A.block_psi0 and B.block_psi0:
+        pa, pb = np.array(A.block_psi0), np.array(B.block_psi0)
+        ea, eb = np.std(pa, ddof=1) / math.sqrt(len(pa)), np.std(pb, ddof=1) / math.sqrt(len(pb))
+        zb = zval(pa.mean(), ea, pb.mean(), eb)
+        qa, qb = (ea / A.psi0_sem if A.psi0_sem > 0 else nan), (eb / B.psi0_sem if B.psi0_sem > 0 else nan)
+    rows.append(("psi0", "-", nan, A.psi0, A.psi0_sem, B.psi0, B.psi0_sem, B.psi0 - A.psi0,
+                 zval(A.psi0, A.psi0_sem, B.psi0, B.psi0_sem), zb, qa, qb))
+    rows.append(("psi_mean", "-", nan, A.psi_mean, A.psi_mean_sem, B.psi_mean, B.psi_mean_sem,
+                 B.psi_mean - A.psi_mean, zval(A.psi_mean, A.psi_mean_sem, B.psi_mean, B.psi_mean_sem), nan, nan, nan))
 
     with open(a.output + ".tsv", "w") as f:
         f.write("\t".join(["quantity", "ring", "r_mid", A.name, f"{A.name}_sem", B.name, f"{B.name}_sem",
-                           "difference", "z"]) + "\n")
+                           "difference", "z", "z_blocks", f"{A.name}_sem_blocks_over_seeds",
+                           f"{B.name}_sem_blocks_over_seeds"]) + "\n")
         for r in rows:
             f.write("\t".join(str(x) for x in r) + "\n")
 
@@ -148,14 +204,15 @@ def main():
               f"({B.name}); errors are standard errors over seeds; z = ({B.name} - {A.name}) / "
               f"sqrt(sem_{A.name}^2 + sem_{B.name}^2).")
     md.append("")
-    md.append(f"| quantity | ring | r | {A.name} | {B.name} | difference | z |")
-    md.append("|---|---|---|---|---|---|---|")
+    md.append(f"| quantity | ring | r | {A.name} | {B.name} | difference | z | z_blocks |")
+    md.append("|---|---|---|---|---|---|---|---|")
     for r in rows:
         if r[0] in main_labels:
             ring = r[1] if r[1] != "-" else ""
             rr = f"{r[2]:.1f}" if np.isfinite(r[2]) else ""
+            zb = f"{r[9]:+.2f}" if np.isfinite(r[9]) else ""
             md.append(f"| {r[0]} | {ring} | {rr} | {fmt(r[3], r[4])} | {fmt(r[5], r[6])} | {r[7]:+.3g} | "
-                      f"{r[8]:+.2f} |")
+                      f"{r[8]:+.2f} | {zb} |")
     md.append("")
     md.append(f"Further fields, z per ring (ring 0 at r = {A.r[0]:.1f} to ring {len(A.r) - 1} at "
               f"r = {A.r[-1]:.1f}):")
@@ -163,18 +220,39 @@ def main():
     md.append("| quantity | " + " | ".join(f"ring {k}" for k in range(len(A.r))) + " |")
     md.append("|---|" + "---|" * len(A.r))
     for label, _ in MORE:
-        zs = [r[8] for r in rows if r[0] == label and r[1] != "target"]
-        if zs:
-            md.append(f"| {label} | " + " | ".join(f"{z:+.2f}" for z in zs) + " |")
-    zs = np.array([r[8] for r in rows if np.isfinite(r[8])])
-    zmain = np.array([r[8] for r in rows if r[0] in main_labels and r[1] != "target" and np.isfinite(r[8])])
+        sel = [r for r in rows if r[0] == label and r[1] != "target"]
+        if sel:
+            md.append(f"| {label} | " + " | ".join(
+                f"{r[8]:+.2f}" + (f" ({r[9]:+.2f})" if np.isfinite(r[9]) else "") for r in sel) + " |")
+    if nb:
+        md.append("")
+        md.append("(in brackets: z_blocks)")
+
+    def summary(name, z, d):
+        z = np.asarray([x for x in z if np.isfinite(x)])
+        if not len(z) or d < 1:
+            return
+        md.append(f"- {name}: {len(z)} entries, |z| > 2: {np.sum(abs(z) > 2)} "
+                  f"({100 * np.mean(abs(z) > 2):.0f} %; expected {100 * student_tail(2, d):.0f} % for t "
+                  f"with {d} degrees of freedom), |z| > 3: {np.sum(abs(z) > 3)} ({100 * np.mean(abs(z) > 3):.0f} "
+                  f"%; expected {100 * student_tail(3, d):.0f} %), mean z^2 {np.mean(z * z):.2f} "
+                  f"(expected {d / (d - 2) if d > 2 else float('inf'):.2f}).")
     md.append("")
-    for name, z in (("the main table (per ring, and psi0)", zmain), ("every entry", zs)):
-        md.append(f"Over {name}: {len(z)} entries, |z| > 2: {np.sum(abs(z) > 2)} "
-                  f"({100 * np.mean(abs(z) > 2):.0f} %; expected {100 * student_tail(2, dof):.0f} % for t "
-                  f"with {dof} degrees of freedom), |z| > 3: {np.sum(abs(z) > 3)} ({100 * np.mean(abs(z) > 3):.0f} "
-                  f"%; expected {100 * student_tail(3, dof):.0f} %), mean z^2 {np.mean(z * z):.2f} "
-                  f"(expected {dof / (dof - 2) if dof > 2 else float('inf'):.2f}).")
+    per_ring = [r for r in rows if r[1] != "target"]
+    summary("z over the main table (per ring, and psi0)", [r[8] for r in per_ring if r[0] in main_labels], dof)
+    summary("z over every entry", [r[8] for r in rows], dof)
+    if nb:
+        summary("z_blocks over the main table", [r[9] for r in per_ring if r[0] in main_labels], dof_b)
+        summary("z_blocks over every entry", [r[9] for r in rows], dof_b)
+        q = [x for r in rows for x in r[10:12] if np.isfinite(x)]
+        # for independent blocks the ratio is about sigma / s_seeds, s_seeds^2 ~ sigma^2 chi2_{S-1} / (S-1)
+        chi = np.random.default_rng(1).chisquare(S - 1, 400000) / (S - 1)
+        expect = 1 / np.sqrt(chi)
+        md.append(f"- errors over {len(A.blocks)} and {len(B.blocks)} blocks against those over seeds: median "
+                  f"ratio {np.median(q):.2f} (quartiles {np.percentile(q, 25):.2f}, {np.percentile(q, 75):.2f}) "
+                  f"over {len(q)} entries; for independent blocks, with the errors over {S} seeds resting on "
+                  f"{S - 1} degrees of freedom, {np.median(expect):.2f} ({np.percentile(expect, 25):.2f}, "
+                  f"{np.percentile(expect, 75):.2f}).")
     md.append("")
     md.append(f"Scattered grains in the window: {A.scattered} ({A.name}), {B.scattered} ({B.name}); psi0 per seed: "
               f"{A.name} {', '.join(f'{x:.4f}' for x in A.psi0_seed)}; {B.name} "

@@ -15,7 +15,10 @@ in position, velocity and spin over all steps (the engines part where a contact 
 LAMMPS bounds friction by mu |F_n| and demrun by mu max(F_n, 0), and when the wall moves, whose
 links have no dashpot in LAMMPS).
 
-Usage: contact_check.py BIN_DIR WORK_DIR [LMP]   (exit status 1 when an assertion fails)
+With --clip both engines clip the normal force at zero (demrun --clip, LAMMPS limit_damping):
+their Coulomb bounds are then the same, and two grains stay in step through the whole contact.
+
+Usage: contact_check.py BIN_DIR WORK_DIR [LMP] [--clip]   (exit status 1 when an assertion fails)
 """
 import os
 import subprocess
@@ -44,8 +47,10 @@ def run(cmd, **kw):
 
 
 def main():
-    bin_dir, work = sys.argv[1], sys.argv[2]
-    lmp = sys.argv[3] if len(sys.argv) > 3 else "lmp"
+    args = [x for x in sys.argv[1:] if x != "--clip"]
+    clip = len(args) < len(sys.argv) - 1
+    bin_dir, work = args[0], args[1]
+    lmp = args[2] if len(args) > 2 else "lmp"
     os.makedirs(work, exist_ok=True)
     os.chdir(work)
     run([f"{bin_dir}/jetgen", "--diameter", "2", "--count", "4", "--fill", "1", "-o", "jet.h5"])
@@ -60,7 +65,7 @@ def main():
         s.create_dataset("value", data=GRAINS[None, :, 2])
     run([f"{bin_dir}/demrun", "--jet", "jet.h5", "--wall", "wall.h5", "--dt", str(DT), "--integrator",
          "vv", "--virial", "--frame-dt", str(DT), "--t-end", str(T_END), "--wake-tol", "0",
-         "--progress", "none", "-o", "demrun.h5"])
+         "--progress", "none", "-o", "demrun.h5"] + (["--clip"] if clip else []))
     run([sys.executable, f"{here}/h5_to_data.py", "jet.h5", "wall.h5", "-o", "scene.data"])
     lines = open("scene.data").read().split("\n")  # h5_to_data writes no spin: add it
     k = lines.index("Velocities") + 2
@@ -71,7 +76,7 @@ def main():
     open("scene.data", "w").write("\n".join(lines))
     run([lmp, "-in", f"{here}/in.analysis", "-log", "lammps.log", "-screen", "none", "-var", "dir", here,
          "-var", "data", "scene.data", "-var", "t_end", str(T_END), "-var", "frame_start", "0",
-         "-var", "frame_every", "1", "-var", "exit_r", "7"])
+         "-var", "frame_every", "1", "-var", "exit_r", "7", "-var", "clip", str(int(clip))])
     run([sys.executable, f"{here}/dump_to_h5md.py", "--jet", "jet.h5", "--wall", "wall.h5", "--frames",
          "frames.dump", "--exits", "exits.dump", "--log", "lammps.log", "-o", "lammps.h5"])
 
@@ -85,7 +90,8 @@ def main():
     sl, lm = load("lammps.h5")
     common = sorted(set(sd) & set(sl))
     ia, ib = [sd[s] for s in common], [sl[s] for s in common]
-    print(f"contact check: {len(common)} common steps (dt = {DT}, t = 0 to {T_END}), velocity Verlet in both")
+    print(f"contact check: {len(common)} common steps (dt = {DT}, t = 0 to {T_END}), velocity Verlet in both"
+          + (", normal force clipped at zero in both" if clip else ""))
     print("  in step: the steps where a grain's velocity and spin agree to 1e-9 between the engines")
     print("  exact: W's diagonal and W_yx, W_zx, W_zy (from stress/atom); torque: W_xy, W_xz, W_yz")
     print("  (from the torque); slips: the transpose, minus W; all relative to the grain's max |W|")

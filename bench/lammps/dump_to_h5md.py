@@ -104,6 +104,7 @@ def run_parameters(log_path):
         raise Bad(f"{log_path}: pair_style {pair[0]}, expected gran/hooke/history")
     kn, kt, gamman, gammat, mu = map(float, pair[1:6])
     dampflag = int(pair[6])
+    clip = int("limit_damping" in pair[7:])  # F_n = max(F_n, 0), as demrun --clip
     dt = float(last_command(log, "timestep")[0])
     fixes = {}
     for line in log.splitlines():
@@ -131,8 +132,9 @@ def run_parameters(log_path):
         "engine": f"{version}, pair gran/hooke/history, bench/lammps/in.analysis",
         "kn": kn, "kt": kt, "eta_n": eta_n, "eta_t": eta_t, "mu": mu, "kp": kp, "eta_p": eta_p,
         "eta_p_links": 0.0, "link_spring": 2 * float(bond[1]), "dt": dt, "integrator": "vv",
-        "e": math.exp(-gamma * t_c), "t_c": t_c, "t_end": round(steps * dt, 9), "clip": 0,
-        "coulomb_bound": "mu |F_n| (LAMMPS; demrun: mu max(F_n, 0))",
+        "e": math.exp(-gamma * t_c), "t_c": t_c, "t_end": round(steps * dt, 9), "clip": clip,
+        "coulomb_bound": ("mu max(F_n, 0) (limit_damping clips F_n at zero)" if clip else
+                          "mu |F_n| (LAMMPS; demrun: mu max(F_n, 0))"),
         "tangential_spring": "projected onto the tangent plane each step (LAMMPS; demrun rotates it keeping its length)",
         "wake_tol": 0.0, "virial": 1, "mass": m, "moment_of_inertia": m / 10, "particle_diameter": 1.0,
         "skin": float(last_command(log, "neighbor")[0]),
