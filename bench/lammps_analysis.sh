@@ -31,7 +31,7 @@
 # LENGTH (200), TMIN / TMAX (the default steady window t_imp + 50 .. t_imp + L/u0 - 30, the end
 # rounded down to a frame), T_END (TMAX), FRAME_START (TMIN - 1), DEMRUN_FLAGS (more demrun
 # options), KEEP_DUMPS (0: the LAMMPS text dumps are removed once converted), OUT (WORK/compare:
-# the prefix of the .tsv, .md and .png that compare.py writes). Not part of ctest: about 1.5 min
+# the prefix of the .tsv, .md, .png and .diff.png that compare.py writes). Not part of ctest: about 1.5 min
 # of CPU per seed and engine pair at the defaults on this machine.
 set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
@@ -143,4 +143,4 @@ $PY "$here/lammps/compare.py" --a-name demrun --a-mesh demrun.mesh.h5 --a-seeds 
   --a-scatter demrun.scatter.h5 --a-blocks $(blockfiles demrun mesh) --a-block-scatter $(blockfiles demrun scatter) \
   --b-name LAMMPS --b-mesh lammps.mesh.h5 --b-seeds $(seedfiles lammps) --b-scatter lammps.scatter.h5 \
   --b-blocks $(blockfiles lammps mesh) --b-block-scatter $(blockfiles lammps scatter) -o "$OUT"
-echo "written: $OUT.tsv, $OUT.md, $OUT.png"
+echo "written: $OUT.tsv, $OUT.md, $OUT.png, $OUT.diff.png"

@@ -17,8 +17,10 @@ and so a sharper test where the blocks are independent. Whether they are shows i
 the errors over blocks to those over seeds, which is near 1 for independent blocks (printed: its
 median over the entries) and below 1 where neighbouring blocks are correlated.
 
-Writes PREFIX.tsv (one row per quantity and ring), PREFIX.md (the tables in Markdown) and
-PREFIX.png (the profiles of both engines with error bars), and prints the Markdown.
+Writes PREFIX.tsv (one row per quantity and ring), PREFIX.md (the tables in Markdown),
+PREFIX.png (the profiles of both engines with error bars) and PREFIX.diff.png (their relative
+differences per ring, in per cent of the first engine's magnitude, with the combined errors over
+blocks where given, else over seeds), and prints the Markdown.
 
 Usage: compare.py --a-name demrun --a-mesh A.h5 --a-seeds A-s*.h5 --a-scatter A.scatter.h5
                   --b-name LAMMPS --b-mesh B.h5 --b-seeds B-s*.h5 --b-scatter B.scatter.h5
@@ -285,6 +287,32 @@ def main():
                  fontsize=9)
     fig.tight_layout()
     fig.savefig(a.output + ".png", dpi=72)
+    plt.close(fig)
+
+    diff_panels = [("sigma_zz", ("sigma", 2, 2)), ("sigma_rz", ("sigma", 0, 2)), ("sigma_zr", ("sigma", 2, 0)),
+                   ("T_r", ("T_r",)), ("T_theta", ("T_theta",)), ("T_z", ("T_z",)),
+                   ("flatness_r", ("flat", 0)), ("flatness_theta", ("flat", 1)), ("flatness_z", ("flat", 2)),
+                   ("phi", ("phi",)), ("v_r", ("v_r",)), ("P", ("P",))]
+    by_blocks = bool(A.blocks and B.blocks)
+    fig, axes = plt.subplots(4, 3, figsize=(9, 8.5), sharex=True)
+    for ax, (label, how) in zip(axes.flat, diff_panels):
+        if by_blocks:
+            (va, sa), (vb, sb) = A.block_stat(how), B.block_stat(how)
+        else:
+            (va, sa), (vb, sb) = A.get(how), B.get(how)
+        scale = np.abs(va)
+        ax.errorbar(A.r, 100 * (vb - va) / scale, yerr=100 * np.hypot(sa, sb) / scale, fmt="o", ms=4, capsize=2)
+        ax.axhline(0, color="k", lw=0.8)
+        ax.set_ylabel(f"{label}: diff. [%]", fontsize=8)
+        ax.tick_params(labelsize=7)
+        ax.grid(alpha=0.3)
+    for ax in axes[-1]:
+        ax.set_xlabel("r [d] (ring centre)", fontsize=8)
+    errs = f"over {len(A.blocks)} + {len(B.blocks)} blocks" if by_blocks else f"over {S} + {S} seeds"
+    fig.suptitle(f"({B.name} - {A.name}) / |{A.name}| per ring, ± the combined standard error ({errs}), "
+                 f"t in [{A.window[0]:g}, {A.window[1]:g}]", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(a.output + ".diff.png", dpi=72)
 
 
 if __name__ == "__main__":

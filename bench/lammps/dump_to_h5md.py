@@ -293,5 +293,5 @@ def main():
 if __name__ == "__main__":
     try:
         main()
-    except (Bad, KeyError, OSError) as e:
+    except (Bad, KeyError, OSError, ValueError) as e:
         sys.exit(f"dump_to_h5md: {e}")
