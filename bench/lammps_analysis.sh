@@ -15,7 +15,9 @@
 # table of the differences in units of their combined standard error (over seeds, and over the
 # blocks) and draws both engines' profiles.
 # First, bench/lammps/contact_check.py runs a few oblique spinning contacts in both engines and
-# checks the conversion of LAMMPS's per-atom virial against demrun's, step by step.
+# checks the conversion of LAMMPS's per-atom virial against demrun's, step by step; then again
+# with the normal force clipped and the wall undamped in both, where nothing in the scene differs
+# and every particle must agree at every step.
 #
 # Both engines integrate with velocity Verlet, so the integrator is not among the differences;
 # what differs in the scene is what in.standard documents (the wall links have no dashpot in
@@ -60,6 +62,8 @@ $PY -c "import h5py, numpy, matplotlib" 2>/dev/null || die "$PY needs h5py, nump
 cd "$WORK"
 echo "== the contact check: the per-atom virial of LAMMPS against demrun's =="
 $PY "$here/lammps/contact_check.py" "$BIN" "$WORK/contact" "$LMP" "${clip_flag[@]}"
+echo "== the contact check with nothing in the scene different (--clip, no wall dashpots) =="
+$PY "$here/lammps/contact_check.py" "$BIN" "$WORK/contact-same" "$LMP" --clip --undamped-wall | tail -2
 
 # The scene: one wall, SEEDS jets; the window from the first jet (docs/MODEL.md's steady window).
 [ -e wall.h5 ] || "$BIN/wallgen" --diameter 22 -o wall.h5

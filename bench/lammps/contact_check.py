@@ -17,8 +17,13 @@ links have no dashpot in LAMMPS).
 
 With --clip both engines clip the normal force at zero (demrun --clip, LAMMPS limit_damping):
 their Coulomb bounds are then the same, and two grains stay in step through the whole contact.
+With --undamped-wall too (demrun --eta-p 0, LAMMPS without its tether dashpot) nothing in the
+scene differs, and every grain and wall particle must agree at every step, positions and
+velocities to 1e-8, spins to 1e-7: the scene's conversion (h5_to_data.py, in.standard's
+constants) and the dump's are then checked exactly.
 
-Usage: contact_check.py BIN_DIR WORK_DIR [LMP] [--clip]   (exit status 1 when an assertion fails)
+Usage: contact_check.py BIN_DIR WORK_DIR [LMP] [--clip] [--undamped-wall]
+       (exit status 1 when an assertion fails)
 """
 import os
 import subprocess
@@ -47,9 +52,10 @@ def run(cmd, **kw):
 
 
 def main():
-    args = [x for x in sys.argv[1:] if x != "--clip"]
-    clip = len(args) < len(sys.argv) - 1
-    bin_dir, work = args[0], args[1]
+    args = [x for x in sys.argv[1:] if x not in ("--clip", "--undamped-wall")]
+    clip = "--clip" in sys.argv[1:]
+    undamped = "--undamped-wall" in sys.argv[1:]
+    bin_dir, work = os.path.abspath(args[0]), args[1]
     lmp = args[2] if len(args) > 2 else "lmp"
     os.makedirs(work, exist_ok=True)
     os.chdir(work)
@@ -65,7 +71,8 @@ def main():
         s.create_dataset("value", data=GRAINS[None, :, 2])
     run([f"{bin_dir}/demrun", "--jet", "jet.h5", "--wall", "wall.h5", "--dt", str(DT), "--integrator",
          "vv", "--virial", "--frame-dt", str(DT), "--t-end", str(T_END), "--wake-tol", "0",
-         "--progress", "none", "-o", "demrun.h5"] + (["--clip"] if clip else []))
+         "--progress", "none", "-o", "demrun.h5"] + (["--clip"] if clip else [])
+        + (["--eta-p", "0"] if undamped else []))
     run([sys.executable, f"{here}/h5_to_data.py", "jet.h5", "wall.h5", "-o", "scene.data"])
     lines = open("scene.data").read().split("\n")  # h5_to_data writes no spin: add it
     k = lines.index("Velocities") + 2
@@ -76,7 +83,8 @@ def main():
     open("scene.data", "w").write("\n".join(lines))
     run([lmp, "-in", f"{here}/in.analysis", "-log", "lammps.log", "-screen", "none", "-var", "dir", here,
          "-var", "data", "scene.data", "-var", "t_end", str(T_END), "-var", "frame_start", "0",
-         "-var", "frame_every", "1", "-var", "exit_r", "7", "-var", "clip", str(int(clip))])
+         "-var", "frame_every", "1", "-var", "exit_r", "7", "-var", "clip", str(int(clip)),
+         "-var", "wall_dashpot", str(int(not undamped))])
     run([sys.executable, f"{here}/dump_to_h5md.py", "--jet", "jet.h5", "--wall", "wall.h5", "--frames",
          "frames.dump", "--exits", "exits.dump", "--log", "lammps.log", "-o", "lammps.h5"])
 
@@ -84,14 +92,17 @@ def main():
         with h5py.File(path, "r") as f:
             g = f["particles/grains"]
             steps = g["position/step"][()]
+            w = f["particles/wall"]
             return {int(s): k for k, s in enumerate(steps)}, {
-                e: g[f"{e}/value"][()] for e in ("position", "velocity", "angular_velocity", "virial")}
+                **{e: g[f"{e}/value"][()] for e in ("position", "velocity", "angular_velocity", "virial")},
+                **{f"wall_{e}": w[f"{e}/value"][()] for e in ("position", "velocity")}}
     sd, d = load("demrun.h5")
     sl, lm = load("lammps.h5")
     common = sorted(set(sd) & set(sl))
     ia, ib = [sd[s] for s in common], [sl[s] for s in common]
     print(f"contact check: {len(common)} common steps (dt = {DT}, t = 0 to {T_END}), velocity Verlet in both"
-          + (", normal force clipped at zero in both" if clip else ""))
+          + (", normal force clipped at zero in both" if clip else "")
+          + (", no wall dashpots in either" if undamped else ""))
     print("  in step: the steps where a grain's velocity and spin agree to 1e-9 between the engines")
     print("  exact: W's diagonal and W_yx, W_zx, W_zy (from stress/atom); torque: W_xy, W_xz, W_yz")
     print("  (from the torque); slips: the transpose, minus W; all relative to the grain's max |W|")
@@ -119,8 +130,14 @@ def main():
               + " ".join(f"{x:>9.2e}" for x in q + every))
     print("(the engines part where a contact ends, by their Coulomb bounds, and when the wall moves,")
     print(" by the wall links' dashpot that LAMMPS lacks: dx_all, dv_all, dw_all over every step)")
+    if clip and undamped:  # the same scene in both: every particle, every step
+        dev = {e: np.abs(d[e][ia] - lm[e][ib]).max() for e in
+               ("position", "velocity", "angular_velocity", "wall_position", "wall_velocity")}
+        print("the same scene in both, largest differences over all steps: " +
+              ", ".join(f"{e} {v:.1e}" for e, v in dev.items()))
+        ok &= max(dev[e] for e in dev if e != "angular_velocity") < 1e-8 and dev["angular_velocity"] < 1e-7
     if not ok:
-        sys.exit("contact_check: the converted virial does not match demrun's")
+        sys.exit("contact_check: the engines or the converted virial do not match")
     print("contact check: passed")
 
 

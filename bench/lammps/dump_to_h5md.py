@@ -112,7 +112,8 @@ def run_parameters(log_path):
         if len(f) >= 4 and f[0] == "fix" and "$" not in line:
             fixes[f[1]] = f[3:]
     kp = float(fixes["tether"][1])
-    eta_p = float(fixes["tether_damp"][1])
+    unfixed = {line.split()[1] for line in log.splitlines() if line.startswith("unfix ")}
+    eta_p = 0.0 if "tether_damp" in unfixed else float(fixes["tether_damp"][1])
     evap = fixes["evap"]
     bond = last_command(log, "bond_coeff")
     regions = {}
