@@ -59,20 +59,67 @@ struct RingAccum {
   Moments<3> w;            // cylindrical spin
   Mat3 virial = Mat3::Zero();  // sum of the rotated W_i
   Moments<2> low, up;      // (z, v_r) in the half-cells
+  // The fluctuations about the other mean flows (MeanFlow); only the one in use is filled.
+  std::vector<Moments<3>> slab_v, slab_w;  // slab: per slab
+  Moments<4> fit_v, fit_w;                 // fit: (z, v'), (z, w')
+  Mat3 frame_v = Mat3::Zero(), frame_w = Mat3::Zero();  // frame: sum of the frames' co-moments
   void merge(const RingAccum& o) {
     v.merge(o.v);
     w.merge(o.w);
     virial += o.virial;
     low.merge(o.low);
     up.merge(o.up);
+    for (std::size_t j = 0; j < slab_v.size(); ++j) {
+      slab_v[j].merge(o.slab_v[j]);
+      slab_w[j].merge(o.slab_w[j]);
+    }
+    fit_v.merge(o.fit_v);
+    fit_w.merge(o.fit_w);
+    frame_v += o.frame_v;
+    frame_w += o.frame_w;
   }
 };
+
+// The co-moment sum u u^T about the fitted line a + b z: the Schur complement of C_zz in the
+// co-moment of (z, x), i.e. C_xx - C_xz C_zx / C_zz (no slope where all z coincide).
+Mat3 about_line(const Moments<4>& zx) {
+  const Eigen::Matrix4d c = zx.comoment();
+  const Mat3 cxx = c.bottomRightCorner<3, 3>();
+  const double czz = c(0, 0);
+  if (!(czz > 0)) return cxx;
+  const Vec3 cxz = c.bottomLeftCorner<3, 1>();
+  return cxx - cxz * cxz.transpose() / czz;
+}
+
+// sum u u^T (velocity) and sum (w - w_bar)(w - w_bar)^T (spin) of a ring, with the mean flow
+// `mf` subtracted.
+Mat3 fluctuation(const RingAccum& ra, MeanFlow mf, bool spin) {
+  switch (mf) {
+    case MeanFlow::mesh: return spin ? ra.w.comoment() : ra.v.comoment();
+    case MeanFlow::frame: {
+      const Mat3& m2 = spin ? ra.frame_w : ra.frame_v;
+      return (m2 + m2.transpose()) / 2;
+    }
+    case MeanFlow::slab: {
+      Mat3 sum = Mat3::Zero();
+      for (const auto& mo : spin ? ra.slab_w : ra.slab_v) sum += mo.comoment();
+      return sum;
+    }
+    case MeanFlow::fit: return about_line(spin ? ra.fit_w : ra.fit_v);
+  }
+  return Mat3::Constant(kNaN);
+}
 
 struct SeedAccum {
   double frames = 0;
   std::vector<RingAccum> ring;
   std::vector<Moments<2>> shifted;  // (r, v_z)
-  explicit SeedAccum(int rings) : ring(static_cast<std::size_t>(rings)), shifted(static_cast<std::size_t>(rings + 1)) {}
+  SeedAccum(int rings, int slabs) : ring(static_cast<std::size_t>(rings)), shifted(static_cast<std::size_t>(rings + 1)) {
+    for (auto& ra : ring) {
+      ra.slab_v.resize(static_cast<std::size_t>(slabs));
+      ra.slab_w.resize(static_cast<std::size_t>(slabs));
+    }
+  }
   void merge(const SeedAccum& o) {
     frames += o.frames;
     for (std::size_t k = 0; k < ring.size(); ++k) ring[k].merge(o.ring[k]);
@@ -91,7 +138,7 @@ Mat3 rotation(double x, double y) {
 
 // The fields of one accumulator (one seed, or the pool), in output order.
 std::vector<NamedField> ring_fields(const SeedAccum& a, const CylMesh& mesh, double m, double d,
-                                    bool spin) {
+                                    bool spin, MeanFlow mf) {
   const auto K = static_cast<std::size_t>(mesh.rings);
   auto nan = [K](std::size_t width = 1) { return std::vector<double>(K * width, kNaN); };
   std::vector<double> n = nan(), phi = nan(), Tg = nan(), P = nan(), Drz = nan(), dvr = nan(),
@@ -105,7 +152,7 @@ std::vector<NamedField> ring_fields(const SeedAccum& a, const CylMesh& mesh, dou
     const double N = ra.v.n;
     n[k] = N / (F * V);
     phi[k] = n[k] * kPi * d * d * d / 6;
-    const Mat3 C = ra.v.comoment();
+    const Mat3 C = fluctuation(ra, mf, false);
     const Mat3 s_con = ra.virial / (F * V);
     const Mat3 s = m * C / (F * V) + s_con;
     for (int i = 0; i < 3; ++i)
@@ -121,7 +168,7 @@ std::vector<NamedField> ring_fields(const SeedAccum& a, const CylMesh& mesh, dou
         T[i][k] = m * C(i, i) / N;
       }
       Tg[k] = (T[0][k] + T[1][k] + T[2][k]) / 3;
-      if (spin) R[k] = (m * d * d / 10) * ra.w.comoment().trace() / (3 * N);
+      if (spin) R[k] = (m * d * d / 10) * fluctuation(ra, mf, true).trace() / (3 * N);
     }
     // d v_r / dz at z = dz/2 from the two half-cells of ring k.
     if (ra.low.n > 0 && ra.up.n > 0 && ra.up.mean(0) > ra.low.mean(0))
@@ -212,6 +259,22 @@ void check_finite_spec(std::optional<double> x, const char* option) {
 
 }  // namespace
 
+const char* name_of(MeanFlow m) {
+  switch (m) {
+    case MeanFlow::mesh: return "mesh";
+    case MeanFlow::frame: return "frame";
+    case MeanFlow::slab: return "slab";
+    case MeanFlow::fit: return "fit";
+  }
+  return "?";
+}
+
+MeanFlow mean_flow_of(const std::string& name) {
+  for (MeanFlow m : {MeanFlow::mesh, MeanFlow::frame, MeanFlow::slab, MeanFlow::fit})
+    if (name == name_of(m)) return m;
+  throw UsageError(fmt::format("--mean-flow '{}' is not one of mesh, frame, slab, fit", name));
+}
+
 // --- CylMesh -----------------------------------------------------------------------------------
 
 std::vector<double> CylMesh::r_edges() const {
@@ -247,6 +310,11 @@ void MeshStatsSpec::validate() const {
   if (rings < 1 || rings > 10000) fail("--rings {} is out of range: must be in [1, 10000]", rings);
   if (bins < 1 || bins > 100000) fail("--bins {} is out of range: must be in [1, 100000]", bins);
   if (!(c_max > 0 && c_max <= 1e3)) fail("--c-max {:g} is out of range: must be in (0, 1000]", c_max);
+  if (slab_dz && mean_flow != MeanFlow::slab)
+    throw UsageError(fmt::format("--slab-dz applies to --mean-flow slab only (not {})", name_of(mean_flow)));
+  check_finite_spec(slab_dz, "--slab-dz");
+  if (slab_dz && !(*slab_dz > 0 && *slab_dz <= 1e6))
+    fail("--slab-dz {:g} is out of range: must be in (0, 1e6]", *slab_dz);
 }
 
 TimeWindow default_window(const io::InputFile& in) {
@@ -318,6 +386,28 @@ MeshStats compute_meshstats(const MeshStatsSpec& spec, const std::vector<Traject
   const CylMesh& mesh = out.mesh;
   const auto K = static_cast<std::size_t>(mesh.rings);
 
+  // The mean flow subtracted; slabs that tile 0 < z < dz exactly, so that every slab's share of
+  // the gradient is the same (g^2 slab_dz^2 / 12).
+  const MeanFlow mf = spec.mean_flow;
+  out.mean_flow = mf;
+  if (mf == MeanFlow::slab) {
+    out.slab_dz = spec.slab_dz.value_or(d);
+    const double n_slab = std::round(mesh.dz / out.slab_dz);
+    if (!(n_slab >= 1) || std::abs(n_slab * out.slab_dz - mesh.dz) > 1e-9 * mesh.dz)
+      fail("--slab-dz {:g} does not divide the region's height dz = {:g}: give dz / n for a whole n",
+           out.slab_dz, mesh.dz);
+    if (n_slab * static_cast<double>(K) > 1e5)
+      fail("--slab-dz {:g} makes {:g} slabs in each of {} rings: at most 100000 cells in all",
+           out.slab_dz, n_slab, K);
+    out.slabs = static_cast<int>(n_slab);
+  }
+  const int slabs = out.slabs;
+  // The slab of a grain in 0 < z < dz.
+  auto slab_of = [&](double z) {
+    const double j = std::floor(z * slabs / mesh.dz);
+    return static_cast<std::size_t>(std::clamp(j, 0.0, static_cast<double>(slabs - 1)));
+  };
+
   // The window: the user's, or the default steady one, which must lie inside every run.
   if (spec.tmin && spec.tmax) {
     out.window = {*spec.tmin, *spec.tmax};
@@ -348,7 +438,9 @@ MeshStats compute_meshstats(const MeshStatsSpec& spec, const std::vector<Traject
 
   // Pass 1: means, co-moments, virials, staggered cells; per seed.
   const std::size_t S = inputs.size();
-  std::vector<SeedAccum> seed(S, SeedAccum(mesh.rings));
+  std::vector<SeedAccum> seed(S, SeedAccum(mesh.rings, slabs));
+  // frame: this frame's ring means and co-moments, added to the seed's once the frame is read.
+  std::vector<Moments<3>> frame_v, frame_w;
   FrameRequest req1;
   req1.spin = out.spin;
   req1.virial = true;
@@ -357,6 +449,10 @@ MeshStats compute_meshstats(const MeshStatsSpec& spec, const std::vector<Traject
     SeedAccum& A = seed[f.input];
     A.frames += 1;
     double in_region = 0;
+    if (mf == MeanFlow::frame) {
+      frame_v.assign(K, Moments<3>());
+      frame_w.assign(K, Moments<3>());
+    }
     for (Eigen::Index i = 0; i < f.size(); ++i) {
       if (!f.in_flight(i)) continue;
       const double x = f.position(0, i), y = f.position(1, i), z = f.position(2, i);
@@ -371,12 +467,33 @@ MeshStats compute_meshstats(const MeshStatsSpec& spec, const std::vector<Traject
       RingAccum& ra = A.ring[static_cast<std::size_t>(k)];
       in_region += 1;
       ra.v.add(v);
-      if (out.spin) ra.w.add(q * f.angular_velocity->col(i));
+      const Vec3 w = out.spin ? Vec3(q * f.angular_velocity->col(i)) : Vec3::Zero();
+      if (out.spin) ra.w.add(w);
+      switch (mf) {
+        case MeanFlow::mesh: break;
+        case MeanFlow::frame:
+          frame_v[static_cast<std::size_t>(k)].add(v);
+          if (out.spin) frame_w[static_cast<std::size_t>(k)].add(w);
+          break;
+        case MeanFlow::slab:
+          ra.slab_v[slab_of(z)].add(v);
+          if (out.spin) ra.slab_w[slab_of(z)].add(w);
+          break;
+        case MeanFlow::fit:
+          ra.fit_v.add(Eigen::Vector4d(z, v(0), v(1), v(2)));
+          if (out.spin) ra.fit_w.add(Eigen::Vector4d(z, w(0), w(1), w(2)));
+          break;
+      }
       const Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>> W(f.virial->col(i).data());
       ra.virial.noalias() += q * W * q.transpose();
       (z < mesh.dz / 2 ? ra.low : ra.up).add(Vec2(z, v(0)));
     }
     region_count[f.input].push_back(in_region);
+    if (mf == MeanFlow::frame)
+      for (std::size_t k = 0; k < K; ++k) {
+        A.ring[k].frame_v += frame_v[k].m2;
+        A.ring[k].frame_w += frame_w[k].m2;
+      }
   });
   // Is the window steady? The grains in the rings and, where demrun recorded it, the force on
   // the target (its axial component if it is a vector).
@@ -394,14 +511,14 @@ MeshStats compute_meshstats(const MeshStatsSpec& spec, const std::vector<Traject
         force[s].push_back(series->value[(i + 1) * series->width - 1]);
   }
   if (have_force) out.plateaus.push_back(plateau_of("target_force", force));
-  SeedAccum pool(mesh.rings);
+  SeedAccum pool(mesh.rings, slabs);
   for (const auto& a : seed) pool.merge(a);
   out.samples.resize(K);
   for (std::size_t k = 0; k < K; ++k) out.samples[k] = static_cast<std::int64_t>(pool.ring[k].v.n);
 
-  out.fields = ring_fields(pool, mesh, m, d, out.spin);
+  out.fields = ring_fields(pool, mesh, m, d, out.spin, mf);
   std::vector<std::vector<NamedField>> per_seed;
-  for (const auto& a : seed) per_seed.push_back(ring_fields(a, mesh, m, d, out.spin));
+  for (const auto& a : seed) per_seed.push_back(ring_fields(a, mesh, m, d, out.spin, mf));
   for (std::size_t q = 0; q < out.fields.size(); ++q) {
     NamedField& fld = out.fields[q];
     fld.sem.assign(fld.value.size(), 0.0);
@@ -417,7 +534,8 @@ MeshStats compute_meshstats(const MeshStatsSpec& spec, const std::vector<Traject
         fail("field {} is infinite in ring {}: the input holds values too large to average",
              fld.name, e / static_cast<std::size_t>(fld.width));
 
-  // Pass 2: the velocity distributions about each ring's v_bar, in units of sqrt(T_a/m).
+  // Pass 2: the velocity distributions about each ring's v_bar (the mean flow mf), in units of
+  // sqrt(T_a/m).
   const int B = spec.bins;
   const double width = 2 * spec.c_max / B;
   out.bin_edges.resize(static_cast<std::size_t>(B + 1));
@@ -430,32 +548,57 @@ MeshStats compute_meshstats(const MeshStatsSpec& spec, const std::vector<Traject
     if ((k + 1) * mesh.dr <= out.r_tar * (1 + 1e-9)) out.vdf_rings = k + 1;
   struct Norm {
     std::vector<Vec3> mean, scale;  // per ring: v_bar, sqrt(T_a/m) (NaN where undefined)
+    std::vector<Vec3> slab_mean;    // slab: per ring and slab
+    std::vector<Vec3> slope;        // fit: v_bar(z) = mean + slope (z - z0), per ring
+    std::vector<double> z0;
   };
   auto norm_of = [&](const SeedAccum& a) {
     Norm nm;
     for (std::size_t k = 0; k < K; ++k) {
-      const auto& mo = a.ring[k].v;
+      const RingAccum& ra = a.ring[k];
+      const auto& mo = ra.v;
       Vec3 sc = Vec3::Constant(kNaN);
-      if (mo.n > 0)
+      if (mo.n > 0) {
+        const Mat3 C = fluctuation(ra, mf, false);
         for (int i = 0; i < 3; ++i) {
-          const double var = mo.comoment()(i, i) / mo.n;  // T_a / m
+          const double var = C(i, i) / mo.n;  // T_a / m
           if (var > 0) sc(i) = std::sqrt(var);
         }
+      }
       nm.mean.push_back(mo.n > 0 ? mo.mean : Vec3::Constant(kNaN));
       nm.scale.push_back(sc);
+      for (const auto& sl : ra.slab_v) nm.slab_mean.push_back(sl.n > 0 ? sl.mean : Vec3::Constant(kNaN));
+      if (mf == MeanFlow::fit) {
+        const Eigen::Matrix4d c = ra.fit_v.comoment();
+        const Vec3 b = c(0, 0) > 0 ? Vec3(c.bottomLeftCorner<3, 1>() / c(0, 0)) : Vec3::Zero();
+        nm.slope.push_back(b);
+        nm.z0.push_back(ra.fit_v.mean(0));
+        nm.mean.back() = ra.fit_v.n > 0 ? Vec3(ra.fit_v.mean.tail<3>()) : Vec3::Constant(kNaN);
+      }
     }
     return nm;
+  };
+  // The mean a grain's u is taken about; `frame` means are the frame's own (frame_v).
+  auto mean_at = [&](const Norm& nm, std::size_t k, double z) -> Vec3 {
+    switch (mf) {
+      case MeanFlow::mesh: return nm.mean[k];
+      case MeanFlow::frame: return frame_v[k].mean;
+      case MeanFlow::slab: return nm.slab_mean[k * static_cast<std::size_t>(slabs) + slab_of(z)];
+      case MeanFlow::fit: return nm.mean[k] + nm.slope[k] * (z - nm.z0[k]);
+    }
+    return Vec3::Constant(kNaN);
   };
   const Norm pool_norm = norm_of(pool);
   std::vector<Norm> seed_norm;
   for (const auto& a : seed) seed_norm.push_back(norm_of(a));
   VdfAccum pool_vdf(mesh.rings, B);
   std::vector<VdfAccum> seed_vdf(S, VdfAccum(mesh.rings, B));
-  auto tally = [&](VdfAccum& acc, const Norm& nm, std::size_t k, const Vec3& v, bool histogram) {
+  auto tally = [&](VdfAccum& acc, const Norm& nm, std::size_t k, const Vec3& v, double z, bool histogram) {
+    const Vec3 mean = mean_at(nm, k, z);
     for (int i = 0; i < 3; ++i) {
       const double sc = nm.scale[k](i);
       if (!std::isfinite(sc)) continue;
-      const double c = (v(i) - nm.mean[k](i)) / sc;
+      const double c = (v(i) - mean(i)) / sc;
       const double c4 = c * c * c * c;
       acc.c4[3 * k + static_cast<std::size_t>(i)] += c4;
       acc.count[3 * k + static_cast<std::size_t>(i)] += 1;
@@ -471,14 +614,23 @@ MeshStats compute_meshstats(const MeshStatsSpec& spec, const std::vector<Traject
   };
   FrameRequest req2;
   for_each_frame(inputs, out.window, req2, [&](const Frame& f) {
+    if (mf == MeanFlow::frame) {  // the frame's ring means, as pass 1 found them
+      frame_v.assign(K, Moments<3>());
+      for (Eigen::Index i = 0; i < f.size(); ++i) {
+        if (!f.in_flight(i)) continue;
+        const double x = f.position(0, i), y = f.position(1, i), z = f.position(2, i);
+        const int k = mesh.ring(std::hypot(x, y), z);
+        if (k >= 0) frame_v[static_cast<std::size_t>(k)].add(rotation(x, y) * f.velocity.col(i));
+      }
+    }
     for (Eigen::Index i = 0; i < f.size(); ++i) {
       if (!f.in_flight(i)) continue;
       const double x = f.position(0, i), y = f.position(1, i), z = f.position(2, i);
       const int k = mesh.ring(std::hypot(x, y), z);
       if (k < 0) continue;
       const Vec3 v = rotation(x, y) * f.velocity.col(i);
-      tally(pool_vdf, pool_norm, static_cast<std::size_t>(k), v, true);
-      tally(seed_vdf[f.input], seed_norm[f.input], static_cast<std::size_t>(k), v, false);
+      tally(pool_vdf, pool_norm, static_cast<std::size_t>(k), v, z, true);
+      tally(seed_vdf[f.input], seed_norm[f.input], static_cast<std::size_t>(k), v, z, false);
     }
   });
   for (int i = 0; i < 3; ++i) {
@@ -513,6 +665,17 @@ std::string tsv_path_for(const std::string& output) {
 std::string num(double x) {
   if (std::isnan(x)) return "nan";
   return fmt::format("{:.10g}", x);
+}
+
+// What c_a is about: the mean flow subtracted.
+const char* variable_of(const MeshStats& ms) {
+  switch (ms.mean_flow) {
+    case MeanFlow::mesh: return "c_a = (v_a - v_bar_a) / sqrt(T_a / m), per ring";
+    case MeanFlow::frame: return "c_a = (v_a - v_bar_a) / sqrt(T_a / m), v_bar per ring and frame";
+    case MeanFlow::slab: return "c_a = (v_a - v_bar_a) / sqrt(T_a / m), v_bar per ring and slab of height slab_dz";
+    case MeanFlow::fit: return "c_a = (v_a - v_bar_a(z)) / sqrt(T_a / m), v_bar_a(z) linear in z per ring";
+  }
+  return "";
 }
 
 // The TSV table (one row per ring), under a temporary name until commit().
@@ -600,6 +763,11 @@ void write_h5(const MeshStats& ms, io::OutputFile& out) {
     h5::write_attr(g, "tmin", ms.window.tmin);
     h5::write_attr(g, "tmax", ms.window.tmax);
     h5::write_attr(g, "tensor_order", std::string("sigma[ring][a][b], a, b in (r, theta, z); a = force component"));
+    // Recorded where it is not the default, whose files stay as they were.
+    if (ms.mean_flow != MeanFlow::mesh) {
+      h5::write_attr(g, "mean_flow", std::string(name_of(ms.mean_flow)));
+      if (ms.mean_flow == MeanFlow::slab) h5::write_attr(g, "slab_dz", ms.slab_dz);
+    }
   }
   const auto B = static_cast<hsize_t>(ms.bins.size());
   h5::write_dataset(root, "vdf/bins", ms.bins.data(), {B}, plain);
@@ -616,7 +784,7 @@ void write_h5(const MeshStats& ms, io::OutputFile& out) {
   {
     h5::Handle g = h5::open_group(root, "vdf");
     h5::write_attr(g, "rings", static_cast<std::int64_t>(ms.vdf_rings));
-    h5::write_attr(g, "variable", std::string("c_a = (v_a - v_bar_a) / sqrt(T_a / m), per ring"));
+    h5::write_attr(g, "variable", std::string(variable_of(ms)));
   }
 }
 
@@ -632,6 +800,12 @@ void run_meshstats(const MeshStatsSpec& spec, const std::string& output, const i
   std::string notes = fmt::format("{}: window [{:g}, {:g}] d/u0 ({}), {} frames from {} seed{}\n",
                                   prov.tool, ms.window.tmin, ms.window.tmax, ms.window_source,
                                   ms.total_frames(), ms.frames.size(), ms.frames.size() == 1 ? "" : "s");
+  if (ms.mean_flow == MeanFlow::slab)
+    notes += fmt::format("{}: mean flow subtracted per ring and slab of {:g} d ({} slabs)\n", prov.tool,
+                         ms.slab_dz / ms.diameter, ms.slabs);
+  else if (ms.mean_flow != MeanFlow::mesh)
+    notes += fmt::format("{}: mean flow subtracted per ring and {}\n", prov.tool,
+                         ms.mean_flow == MeanFlow::frame ? "frame" : "linear fit in z");
 
   std::vector<const io::InputFile*> files;
   for (const auto& t : inputs) files.push_back(&t.file());
@@ -690,6 +864,10 @@ void run_meshstats(const MeshStatsSpec& spec, const std::string& output, const i
   p.set("bins", static_cast<std::int64_t>(spec.bins));
   p.set("c_max", spec.c_max);
   p.set("tsv", tsv);
+  if (ms.mean_flow != MeanFlow::mesh) {  // absent: mesh, as in files written before the option
+    p.set("mean_flow", std::string(name_of(ms.mean_flow)));
+    if (ms.mean_flow == MeanFlow::slab) p.set("slab_dz", ms.slab_dz);
+  }
   for (const auto& pl : ms.plateaus)
     if (pl.checked) {
       p.set("plateau_" + pl.what, std::vector<double>{pl.first, pl.second, pl.se});

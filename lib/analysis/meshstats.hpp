@@ -38,6 +38,23 @@
 //   c_a = u_a / sqrt(T_a / m) with each grain's own ring's v_bar and T_a; f_a(c) a probability
 //   density on `bins` (centres; integrates to the fraction of samples inside [-c_max, c_max]),
 //   pooled over the rings on the target (r < R_tar); flatness <c_a^4> over the same samples.
+// The mean flow subtracted (MeshStatsSpec::mean_flow, meshstats --mean-flow): u = v' - v_bar
+// above is the default, `mesh`; the other definitions replace v_bar, in u only, by
+//   frame    the mean of the ring's grains in the same frame (of the same seed): removes the
+//            mean's time fluctuation;
+//   slab     the mean of the ring's grains in the same slab j slab_dz < z < (j+1) slab_dz,
+//            pooled over the window and seeds (slab_dz divides dz): removes the mean flow's
+//            gradient across the ring down to slab_dz;
+//   fit      a + b z, the least-squares line of v' on z over the ring's samples of the window:
+//            removes a gradient linear in z at any resolution.
+// Every field built on u follows: T_a, T_g, the kinetic part of sigma, P, P_a, c_a (the
+// distributions and flatness) and, the same way with w in place of v, R. v_bar (v_r, v_theta,
+// v_z), n, phi, D_rz and sigma_contact stay the mesh's. Each subtracted mean costs one degree of
+// freedom per group (frame or slab; two per ring for fit): with n grains per group the
+// expected T is T (1 - 1/n), as for any sample variance, so `frame` is biased where a ring holds
+// few grains per frame. Computed from the same single pass: the co-moment about the group means
+// is the sum of the groups' Welford co-moments (Chan's merge within a group across seeds), and
+// about the fitted line the Schur complement C_vv - C_vz C_zv / C_zz of the (z, v') co-moments.
 // Standard errors: each field is also computed from each seed alone (its own v_bar and T);
 //   NAME_sem = s / sqrt(S') with s the sample standard deviation (divisor S' - 1) over the S'
 //   seeds where the field is defined; 0 when S' < 2.
@@ -66,6 +83,12 @@ struct CylMesh {
   [[nodiscard]] int shifted(double r, double z) const;
 };
 
+// The mean flow subtracted in u = v' - v_bar (see above).
+enum class MeanFlow { mesh, frame, slab, fit };
+[[nodiscard]] const char* name_of(MeanFlow m);
+// "mesh", "frame", "slab", "fit"; UsageError otherwise.
+[[nodiscard]] MeanFlow mean_flow_of(const std::string& name);
+
 struct MeshStatsSpec {
   std::vector<std::string> inputs;  // demrun trajectories, one per seed, one scene
   std::optional<double> tmin, tmax;  // default: the steady window (see default_window)
@@ -75,6 +98,8 @@ struct MeshStatsSpec {
   std::optional<std::string> tsv;    // default: the output's name with .tsv
   int bins = 48;                     // histogram bins of c_a on [-c_max, c_max]
   double c_max = 6;
+  MeanFlow mean_flow = MeanFlow::mesh;  // the mean subtracted in u (see above)
+  std::optional<double> slab_dz;     // --mean-flow slab only; default 1 d
 
   void validate() const;  // ranges; InputError / UsageError
 };
@@ -109,6 +134,9 @@ struct MeshStats {
   std::string window_source;    // how the window was chosen, for messages and /parameters
   bool spin = false;
   double mass = 1, diameter = 1;
+  MeanFlow mean_flow = MeanFlow::mesh;
+  double slab_dz = 0;  // the slabs' height (mean_flow slab), else 0
+  int slabs = 0;       // dz / slab_dz (mean_flow slab), else 0
   std::vector<std::size_t> frames;     // per seed
   std::vector<std::int64_t> samples;   // grain-frame samples per ring, pooled
   std::vector<NamedField> fields;      // n, phi, v_r, ..., sigma, R (spin only)

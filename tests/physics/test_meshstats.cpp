@@ -348,3 +348,206 @@ TEST_CASE("grains outside the region or scattered are not counted", "[meshstats]
   }
   for (int c = 0; c < 3; ++c) CHECK(a.flatness[c] == b.flatness[c]);
 }
+
+// --- the mean flow subtracted (--mean-flow) --------------------------------------------------
+
+namespace {
+
+using gj::analysis::MeanFlow;
+
+// A gas in ring 0 only (r < 1), uniform in 0 < z < 5, with Maxwellian thermal velocities of
+// variance T per component about a mean flow v_z(z, t) = v0 + g z + a_t (or g (floor(z) + 1/2),
+// constant on each 1 d slab, with `steps`), and spins about w_theta(z) = h z with variance T_w.
+struct Flow {
+  int grains = 4000, frames = 10;
+  double T = 0.01, g = 0.3, v0 = -0.2;
+  double T_w = 0.01, h = 0.3;
+  std::vector<double> a;  // per frame, uniform in space; empty: none
+  bool steps = false;
+  std::uint64_t seed = 1;
+};
+
+void write_flow(const std::string& path, const Flow& fl, const Scene& scene = Scene()) {
+  Layout layout;
+  layout.spin = true;
+  SyntheticTrajectory traj(path, fl.grains, scene, layout);
+  Normal rnd(gj::derive_seed(fl.seed, "test/flow"));
+  const double s = std::sqrt(fl.T), s_w = std::sqrt(fl.T_w);
+  for (int f = 0; f < fl.frames; ++f) {
+    SyntheticFrame fr;
+    fr.time = 60 + f;
+    fr.position.resize(3, fl.grains);
+    fr.velocity.resize(3, fl.grains);
+    fr.spin = Eigen::Matrix3Xd(3, fl.grains);
+    const double a_t = fl.a.empty() ? 0.0 : fl.a[static_cast<std::size_t>(f)];
+    for (int i = 0; i < fl.grains; ++i) {
+      const double r = 0.999 * std::sqrt(rnd.uniform()), th = 2 * kPi * rnd.uniform();
+      const double z = 5 * (1 - rnd.uniform());
+      fr.position.col(i) = Eigen::Vector3d(r * std::cos(th), r * std::sin(th), z);
+      const double mean_z = fl.v0 + a_t + fl.g * (fl.steps ? std::floor(z) + 0.5 : z);
+      const Eigen::Vector3d c(s * rnd(), s * rnd(), mean_z + s * rnd());
+      fr.velocity.col(i) = gj::test::from_cylindrical(th, c);
+      const Eigen::Vector3d w(s_w * rnd(), fl.h * z + s_w * rnd(), s_w * rnd());
+      fr.spin->col(i) = gj::test::from_cylindrical(th, w);
+    }
+    traj.append(fr);
+  }
+  traj.commit();
+}
+
+MeshStats analyse_flow(const std::vector<std::string>& files, MeanFlow mf,
+                       std::optional<double> slab_dz = std::nullopt) {
+  MeshStatsSpec spec;
+  spec.inputs = files;
+  spec.tmin = 0;
+  spec.tmax = 1e9;
+  spec.rings = 1;
+  spec.mean_flow = mf;
+  spec.slab_dz = slab_dz;
+  const auto inputs = gj::analysis::open_trajectories(files);
+  gj::analysis::check_inputs(inputs);
+  return gj::analysis::compute_meshstats(spec, inputs);
+}
+
+// Flatness of x + y, x Gaussian of variance a, y independent of variance b and fourth moment m4.
+double flatness_of_sum(double a, double b, double m4) { return (3 * a * a + 6 * a * b + m4) / ((a + b) * (a + b)); }
+
+bool same(double x, double y) { return x == y || (std::isnan(x) && std::isnan(y)); }
+
+}  // namespace
+
+TEST_CASE("mean flow linear in z: mesh keeps g^2 dz^2/12 in T_z, slab g^2 slab_dz^2/12, fit none",
+          "[meshstats]") {
+  const Flow fl;
+  const auto file = path_of("flow-linear.h5");
+  write_flow(file, fl);
+  const double dz = 5;
+  struct Case {
+    MeanFlow mf;
+    std::optional<double> slab;
+    double excess;  // var of the mean flow left in u: g^2 h^2 / 12 for cells of height h
+  };
+  const Case cases[] = {{MeanFlow::mesh, std::nullopt, dz * dz / 12},
+                        {MeanFlow::slab, std::nullopt, 1.0 / 12},  // default slab_dz = 1 d
+                        {MeanFlow::slab, 2.5, 2.5 * 2.5 / 12},
+                        {MeanFlow::fit, std::nullopt, 0.0}};
+  const MeshStats mesh = analyse_flow({file}, MeanFlow::mesh);
+  for (const auto& c : cases) {
+    INFO("mean flow " << gj::analysis::name_of(c.mf) << " slab_dz " << c.slab.value_or(0));
+    const MeshStats ms = analyse_flow({file}, c.mf, c.slab);
+    REQUIRE(ms.vdf_rings == 1);
+    const double N = static_cast<double>(ms.samples[0]);
+    const double b = fl.g * fl.g * c.excess, b_w = fl.h * fl.h * c.excess;
+    const double tol = 5 * std::sqrt(2 / N);
+    CHECK(at(ms, "T_r", 0) == Approx(fl.T).epsilon(tol));
+    CHECK(at(ms, "T_theta", 0) == Approx(fl.T).epsilon(tol));
+    CHECK(at(ms, "T_z", 0) == Approx(fl.T + b).epsilon(tol));
+    CHECK(at(ms, "T_g", 0) == Approx(fl.T + b / 3).epsilon(tol));
+    // The kinetic stress is built on the same u: sigma_aa = n T_a (no contacts here).
+    CHECK(at(ms, "P_z", 0) == Approx(at(ms, "n", 0) * at(ms, "T_z", 0)).epsilon(1e-10));
+    CHECK(at(ms, "P", 0) == Approx(at(ms, "n", 0) * at(ms, "T_g", 0)).epsilon(1e-10));
+    // R = I <|w - w_bar|^2> / 3 with the same mean flow (I = 0.1 for m = d = 1).
+    CHECK(at(ms, "R", 0) == Approx(0.1 * (3 * fl.T_w + b_w) / 3).epsilon(tol));
+    // The flatness of thermal + the residual of a line over a cell (uniform: m4 = 1.8 b^2).
+    CHECK(ms.flatness[2] == Approx(flatness_of_sum(fl.T, b, 1.8 * b * b)).margin(0.15));
+    CHECK(ms.flatness[0] == Approx(3).margin(0.15));
+    // The mesh's own fields do not depend on the mean flow subtracted.
+    for (const char* name : {"n", "phi", "v_r", "v_theta", "v_z", "D_rz", "dvr_dz", "dvz_dr"}) {
+      INFO(name);
+      CHECK(same(at(ms, name, 0), at(mesh, name, 0)));
+    }
+    for (int e = 0; e < 9; ++e) CHECK(same(at(ms, "sigma_contact", 0, e), at(mesh, "sigma_contact", 0, e)));
+    CHECK(ms.samples == mesh.samples);
+  }
+  CHECK(at(mesh, "v_z", 0) == Approx(fl.v0 + fl.g * dz / 2).margin(0.01));
+  // frame removes the time fluctuation only: the gradient stays, less one degree of freedom
+  // per frame (T (1 - 1/n) for n grains per frame).
+  const MeshStats frame = analyse_flow({file}, MeanFlow::frame);
+  const double N = static_cast<double>(frame.samples[0]);
+  CHECK(at(frame, "T_z", 0) ==
+        Approx(at(mesh, "T_z", 0) * (1 - fl.frames / N)).epsilon(0.01));
+  CHECK(at(frame, "T_z", 0) < at(mesh, "T_z", 0));
+}
+
+TEST_CASE("mean flow constant on each slab: slab subtraction leaves a Maxwellian, flatness 3",
+          "[meshstats]") {
+  Flow fl;
+  fl.steps = true;
+  fl.seed = 3;
+  const auto file = path_of("flow-steps.h5");
+  write_flow(file, fl);
+  const MeshStats mesh = analyse_flow({file}, MeanFlow::mesh), slab = analyse_flow({file}, MeanFlow::slab);
+  const double N = static_cast<double>(slab.samples[0]);
+  const double tol = 5 * std::sqrt(2 / N);
+  // The steps g (j + 1/2), j = 0..4, equally likely: variance 2 g^2, fourth moment 6.8 g^4.
+  const double b = 2 * fl.g * fl.g, m4 = 6.8 * std::pow(fl.g, 4);
+  CHECK(at(mesh, "T_z", 0) == Approx(fl.T + b).epsilon(tol));
+  CHECK(mesh.flatness[2] == Approx(flatness_of_sum(fl.T, b, m4)).margin(0.15));
+  CHECK(at(slab, "T_z", 0) == Approx(fl.T).epsilon(tol));
+  for (int a = 0; a < 3; ++a) {
+    INFO("component " << a);
+    CHECK(slab.flatness[a] == Approx(3).margin(0.15));
+    CHECK(slab.flatness_rings[static_cast<std::size_t>(a)] == slab.flatness[a]);  // one ring
+  }
+  // The distribution of c_z is the unit Gaussian.
+  const double width = slab.bin_edges[1] - slab.bin_edges[0];
+  const std::size_t centre = slab.bins.size() / 2;
+  const double c = slab.bins[centre];
+  CHECK(slab.f[2][centre] == Approx(std::exp(-c * c / 2) / std::sqrt(2 * kPi)).margin(0.02));
+  double variance = 0;
+  for (std::size_t k = 0; k < slab.bins.size(); ++k) variance += slab.f[2][k] * width * slab.bins[k] * slab.bins[k];
+  CHECK(variance == Approx(1 + width * width / 12).margin(0.03));
+}
+
+TEST_CASE("mean flow changing in time: frame removes it, mesh keeps its variance", "[meshstats]") {
+  Flow fl;
+  fl.g = 0;
+  fl.h = 0;
+  fl.seed = 4;
+  for (int f = 0; f < fl.frames; ++f) fl.a.push_back(0.25 * std::sin(1.3 * f));
+  const auto file = path_of("flow-time.h5");
+  write_flow(file, fl);
+  double mean = 0, var = 0, m4 = 0;
+  for (double x : fl.a) mean += x / fl.frames;
+  for (double x : fl.a) {
+    var += (x - mean) * (x - mean) / fl.frames;  // every frame holds the same grains
+    m4 += std::pow(x - mean, 4) / fl.frames;
+  }
+  REQUIRE(var > 3 * fl.T);
+  const MeshStats mesh = analyse_flow({file}, MeanFlow::mesh), frame = analyse_flow({file}, MeanFlow::frame),
+                  slab = analyse_flow({file}, MeanFlow::slab);
+  const double N = static_cast<double>(frame.samples[0]);
+  const double tol = 5 * std::sqrt(2 / N);
+  CHECK(at(mesh, "T_z", 0) == Approx(fl.T + var).epsilon(tol));
+  CHECK(mesh.flatness[2] == Approx(flatness_of_sum(fl.T, var, m4)).margin(0.15));
+  // Slabs pool the frames: the time fluctuation stays.
+  CHECK(at(slab, "T_z", 0) == Approx(fl.T + var).epsilon(tol));
+  CHECK(at(frame, "T_z", 0) == Approx(fl.T * (1 - fl.frames / N)).epsilon(tol));
+  for (int a = 0; a < 3; ++a) CHECK(frame.flatness[a] == Approx(3).margin(0.15));
+  CHECK(at(frame, "P_z", 0) == Approx(at(frame, "n", 0) * at(frame, "T_z", 0)).epsilon(1e-10));
+  CHECK(at(frame, "R", 0) == Approx(0.1 * fl.T_w).epsilon(tol));
+  CHECK(at(frame, "v_z", 0) == at(mesh, "v_z", 0));
+}
+
+TEST_CASE("mean flow per seed: pooled means span the seeds, each seed's fields its own", "[meshstats]") {
+  Flow f1, f2;
+  f1.grains = f2.grains = 2000;
+  f2.seed = 2;
+  f2.v0 = f1.v0 + 0.4;  // the seeds' mean flows differ by a constant: (0.2)^2 in the pooled T_z
+  Scene s2;
+  s2.jetgen.set("seed", std::int64_t{12});
+  const auto p1 = path_of("flow-seed1.h5"), p2 = path_of("flow-seed2.h5");
+  write_flow(p1, f1);
+  write_flow(p2, f2, s2);
+  for (const MeanFlow mf : {MeanFlow::slab, MeanFlow::fit, MeanFlow::frame}) {
+    INFO("mean flow " << gj::analysis::name_of(mf));
+    const MeshStats a = analyse_flow({p1}, mf), b = analyse_flow({p2}, mf), both = analyse_flow({p1, p2}, mf);
+    const double Na = static_cast<double>(a.samples[0]), Nb = static_cast<double>(b.samples[0]);
+    const double spread = mf == MeanFlow::frame ? 0.0 : Na * Nb / ((Na + Nb) * (Na + Nb)) * 0.4 * 0.4;
+    const double excess = mf == MeanFlow::slab ? f1.g * f1.g / 12 : mf == MeanFlow::fit ? 0.0 : f1.g * f1.g * 25 / 12;
+    CHECK(at(both, "T_z", 0) == Approx(f1.T + excess + spread).epsilon(5 * std::sqrt(2 / (Na + Nb))));
+    CHECK(sem_at(both, "T_z", 0) == Approx(std::abs(at(a, "T_z", 0) - at(b, "T_z", 0)) / 2).epsilon(1e-9));
+    CHECK(sem_at(both, "T_z", 0) < 0.1 * (f1.T + excess));
+    CHECK(both.flatness_sem[2] > 0);
+  }
+}

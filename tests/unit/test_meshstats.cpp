@@ -369,3 +369,83 @@ TEST_CASE("the meshstats binary: exit 1, one stderr line, no output", "[meshstat
   std::getline(in2, line);
   CHECK(line.find("window [60, 65]") != std::string::npos);
 }
+
+TEST_CASE("--mean-flow: recorded where not the default, refused where it cannot apply", "[meshstats]") {
+  const auto in = path_of("meanflow-in.h5");
+  write_small(in, range(60, 66, 1), Scene(), Layout{.spin = true});
+  // The default writes what it wrote before the option existed: no mean_flow anywhere.
+  const auto plain = path_of("meanflow-mesh.h5");
+  gj::analysis::run_meshstats(spec_for({in}), plain, prov());
+  {
+    const gj::io::InputFile f(plain);
+    CHECK(!f.parameters("meshstats").has("mean_flow"));
+    CHECK(!f.parameters("meshstats").has("slab_dz"));
+    CHECK(!gj::h5::read_attr(gj::h5::open_group(f.root(), "fields"), "mean_flow"));
+  }
+  for (const auto mf : {gj::analysis::MeanFlow::frame, gj::analysis::MeanFlow::slab, gj::analysis::MeanFlow::fit}) {
+    const std::string name = gj::analysis::name_of(mf);
+    INFO(name);
+    CHECK(gj::analysis::mean_flow_of(name) == mf);
+    auto s = spec_for({in});
+    s.mean_flow = mf;
+    if (mf == gj::analysis::MeanFlow::slab) s.slab_dz = 2.5;
+    const auto out = path_of("meanflow-" + name + ".h5");
+    gj::analysis::run_meshstats(s, out, prov());
+    const gj::io::InputFile f(out);
+    const auto p = f.parameters("meshstats");
+    CHECK(p.text("mean_flow") == name);
+    CHECK(p.has("slab_dz") == (mf == gj::analysis::MeanFlow::slab));
+    if (mf == gj::analysis::MeanFlow::slab) CHECK(p.real("slab_dz") == 2.5);
+    const auto attr = gj::h5::read_attr(gj::h5::open_group(f.root(), "fields"), "mean_flow");
+    REQUIRE(attr);
+    CHECK(std::get<std::string>(*attr) == name);
+    // The mean velocity written is the mesh's whatever the mean subtracted.
+    CHECK(gj::h5::read_dataset<double>(f.root(), "fields/v_z") ==
+          gj::h5::read_dataset<double>(gj::io::InputFile(plain).root(), "fields/v_z"));
+  }
+  CHECK_THROWS_AS(gj::analysis::mean_flow_of("slabs"), gj::UsageError);
+  auto s = spec_for({in});
+  s.slab_dz = 1;
+  CHECK_THROWS_AS(s.validate(), gj::UsageError);  // --slab-dz without --mean-flow slab
+  refuses(s, "--slab-dz applies to --mean-flow slab only");
+  s.mean_flow = gj::analysis::MeanFlow::slab;
+  s.slab_dz = 1.5;
+  refuses(s, "--slab-dz 1.5 does not divide the region's height dz = 5");
+  s.slab_dz = 1e-4;
+  refuses(s, "at most 100000 cells");
+  s.slab_dz = std::nan("");
+  refuses(s, "--slab-dz nan is not a finite number");
+}
+
+TEST_CASE("the meshstats binary: --mean-flow and --slab-dz", "[meshstats][cli]") {
+  const auto in = path_of("cli-meanflow.h5");
+  write_small(in, range(60, 65, 1));
+  const auto out = path_of("cli-meanflow-out.h5"), err = path_of("cli-meanflow-err.txt");
+  const auto run = [&](const std::string& options) {
+    const std::string cmd = std::string(GRANJET_BIN_DIR) + "/meshstats " + in + " --tmin 60 --tmax 65 " +
+                            options + " -o " + out + " 2>" + err;
+    const int status = std::system(cmd.c_str());
+    REQUIRE(WIFEXITED(status));
+    return WEXITSTATUS(status);
+  };
+  const auto first_line = [&] {
+    std::ifstream e(err);
+    std::string line;
+    std::getline(e, line);
+    return line;
+  };
+  CHECK(run("--mean-flow slabs") == 1);  // a value outside the set, as every tool's
+  CHECK(first_line().find("--mean-flow") != std::string::npos);
+  CHECK(!fs::exists(out));
+  CHECK(run("--slab-dz 1") == 2);  // slabs of a mean flow that has none
+  CHECK(first_line().find("--slab-dz applies to --mean-flow slab only") != std::string::npos);
+  CHECK(!fs::exists(out));
+  CHECK(run("--mean-flow slab --slab-dz 2") == 1);
+  CHECK(first_line() == "meshstats: --slab-dz 2 does not divide the region's height dz = 5: give dz / n for a whole n");
+  CHECK(!fs::exists(out));
+  CHECK(run("--mean-flow slab --slab-dz 2.5") == 0);
+  CHECK(gj::io::InputFile(out).parameters("meshstats").text("mean_flow") == "slab");
+  fs::remove(out);
+  CHECK(run("--mean-flow fit") == 0);
+  CHECK(gj::io::InputFile(out).parameters("meshstats").text("mean_flow") == "fit");
+}
