@@ -370,7 +370,7 @@ TEST_CASE("the meshstats binary: exit 1, one stderr line, no output", "[meshstat
   CHECK(line.find("window [60, 65]") != std::string::npos);
 }
 
-TEST_CASE("--mean-flow: recorded where not the default, refused where it cannot apply", "[meshstats]") {
+TEST_CASE("meshstats --mean-flow: recorded where not the default, refused where it cannot apply", "[meshstats]") {
   const auto in = path_of("meanflow-in.h5");
   write_small(in, range(60, 66, 1), Scene(), Layout{.spin = true});
   // The default writes what it wrote before the option existed: no mean_flow anywhere.
