@@ -30,8 +30,19 @@ int main(int argc, char** argv) {
       " or more distinct X, " + std::to_string(gj::theory::fit_points_needed(gj::theory::kPsi0Constants, true)) +
       " or more in all where each pools 2 or more seeds (psi0_sem > 0, a weighted fit), " +
       std::to_string(gj::theory::fit_points_needed(gj::theory::kPsi0Constants, false)) +
-      " where one has a single seed (psi0_sem = 0: unweighted).",
-      "scatter run1.h5 run2.h5 run3.h5 --tmin 60 --tmax 200 -o scatter.h5"};
+      " where one has a single seed (psi0_sem = 0: unweighted). "
+      "WHICH psi0: the paper defines neither the grains that count nor the measure, so every run "
+      "also writes each candidate /scatter/candidates/psi0_<estimator>_<selection> (value, _sem "
+      "over seeds, _sem_grains, _seed) and kept_fraction, the share of grains with psi > "
+      "--min-psi; --select and --estimator only choose the one written as /scatter/psi0 (what "
+      "fitkin psi0 fits), and /parameters/scatter records them. The default, the mean momentum "
+      "direction over all grains, is the definition of the experiment the paper compares with "
+      "(Cheng et al. 2007); it goes to 0 for a vanishing target, where every grain passes "
+      "undeflected. peak and peak_omega are the maxima of dN/dpsi and of dN/dOmega = dN/(2 pi sin "
+      "psi dpsi), smoothed with a Gaussian of one bin's width (pi/--bins) and refined by a "
+      "parabola. Angles are not folded: grains thrown back give psi0 > pi/2.",
+      "scatter run1.h5 run2.h5 run3.h5 --tmin 60 --tmax 200 -o scatter.h5\n  "
+      "scatter run1.h5 run2.h5 --select deflected --min-psi 0.1 --estimator peak -o scatter.h5"};
   auto setup = [&](CLI::App& app) {
     app.add_option("trajectories", spec.inputs, "demrun trajectories (one per seed)")
         ->required()->check(CLI::ExistingFile);
@@ -41,6 +52,17 @@ int main(int argc, char** argv) {
                  ->check(gj::cli::finite());
     app.add_option("--bins", spec.bins, "bins of the psi and phi histograms")
         ->check(CLI::Range(1, 100000))->capture_default_str();
+    app.add_option("--select", spec.choice.select,
+                   "grains psi0 is taken over: all, or deflected (psi > --min-psi, deflected by the "
+                   "target rather than passing it)")
+        ->check(CLI::IsMember(gj::analysis::kScatterSelections))->capture_default_str();
+    app.add_option("--min-psi", spec.choice.min_psi,
+                   "deflected grains: psi = arccos(-v_z/|v|) > min_psi [rad], in [0, pi)")
+        ->check(gj::cli::finite())->capture_default_str();
+    app.add_option("--estimator", spec.choice.estimator,
+                   "psi0 of the selection: mean = atan2(<v_r>, <-v_z>), peak = argmax dN/dpsi, "
+                   "peak_omega = argmax dN/dOmega, median = median of psi")
+        ->check(CLI::IsMember(gj::analysis::kScatterEstimators))->capture_default_str();
     gj::cli::add_output(app, output);
   };
   auto run = [&](const gj::io::Provenance& prov) {

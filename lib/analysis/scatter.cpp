@@ -9,6 +9,7 @@
 
 #include "analysis/trajectory.hpp"
 #include "core/error.hpp"
+#include "core/random.hpp"
 #include "io/tsv.hpp"
 
 namespace gj::analysis {
@@ -46,7 +47,124 @@ void histogram(const std::vector<double>& x, double lo, double hi, int bins,
   for (std::size_t k = 0; k < counts.size(); ++k)
     density[k] = n > 0 ? static_cast<double>(counts[k]) / (n * w) : 0.0;
 }
+
+// atan2(<u_r>, <u_z>) of the given grains (u_z = -v_z) and its delta-method error.
+struct MeanDirection {
+  double value = std::numeric_limits<double>::quiet_NaN(), sem_grains = 0;
+};
+MeanDirection mean_direction(const std::vector<double>& ur, const std::vector<double>& uz) {
+  MeanDirection m;
+  const double n = static_cast<double>(ur.size());
+  if (ur.empty()) return m;
+  double sr = 0, sz = 0;
+  for (std::size_t i = 0; i < ur.size(); ++i) {
+    sr += ur[i];
+    sz += uz[i];
+  }
+  const double mr = sr / n, mz = sz / n;
+  m.value = std::atan2(mr, mz);
+  if (ur.size() < 2) return m;
+  double vrr = 0, vzz = 0, vrz = 0;
+  for (std::size_t i = 0; i < ur.size(); ++i) {
+    vrr += (ur[i] - mr) * (ur[i] - mr);
+    vzz += (uz[i] - mz) * (uz[i] - mz);
+    vrz += (ur[i] - mr) * (uz[i] - mz);
+  }
+  const double k = 1.0 / ((n - 1) * n);  // variance of a mean
+  const double q = mr * mr + mz * mz;
+  if (q > 0) {
+    const double a = mz / q, b = -mr / q;
+    m.sem_grains = std::sqrt(std::max(0.0, k * (a * a * vrr + b * b * vzz + 2 * a * b * vrz)));
+  }
+  return m;
+}
+
+// Standard deviation of `estimate` over bootstrap resamples of x (fixed stream, reproducible).
+template <class F>
+double bootstrap_sem(const std::vector<double>& x, const std::string& stream, F estimate) {
+  if (x.size() < 2) return 0;
+  gj::Rng rng(gj::derive_seed(20120419, "scatter/bootstrap/" + stream));
+  std::vector<double> draw(x.size()), values;
+  values.reserve(kGrainBootstrap);
+  for (int b = 0; b < kGrainBootstrap; ++b) {
+    for (auto& d : draw) d = x[rng.below(x.size())];
+    values.push_back(estimate(draw));
+  }
+  double mean = 0;
+  for (double v : values) mean += v;
+  mean /= static_cast<double>(values.size());
+  double var = 0;
+  for (double v : values) var += (v - mean) * (v - mean);
+  return std::sqrt(var / static_cast<double>(values.size() - 1));
+}
 }  // namespace
+
+const std::vector<std::string> kScatterSelections = {"all", "deflected"};
+const std::vector<std::string> kScatterEstimators = {"mean", "peak", "peak_omega", "median"};
+
+double psi_peak(const std::vector<double>& psi, int bins, bool omega, double lo) {
+  if (bins < 1) throw std::logic_error("psi_peak: bins < 1");
+  std::vector<double> x;
+  for (double p : psi)
+    if (std::isfinite(p)) x.push_back(std::clamp(p, 0.0, kPi));
+  if (x.empty()) return std::numeric_limits<double>::quiet_NaN();
+  const int m = std::max(bins, std::min(kPeakSubdivisions * bins, kPeakMaxNodes));
+  const double dx = kPi / m;  // nodes at (j + 1/2) dx
+  // Reflection at the ends of [0, pi] (repeated for a kernel wider than the range).
+  auto reflect = [m](long j) {
+    for (;;) {
+      if (j < 0) j = -1 - j;
+      else if (j >= m) j = 2L * m - 1 - j;
+      else return static_cast<std::size_t>(j);
+    }
+  };
+  // Linear binning keeps the position of a grain within a node spacing.
+  std::vector<double> h(static_cast<std::size_t>(m), 0.0);
+  for (double p : x) {
+    const double u = p / dx - 0.5;
+    const double j0 = std::floor(u), f = u - j0;
+    h[reflect(static_cast<long>(j0))] += 1 - f;
+    h[reflect(static_cast<long>(j0) + 1)] += f;
+  }
+  const double sigma = kPi / bins;
+  const long half = static_cast<long>(std::ceil(4 * sigma / dx));
+  std::vector<double> w(static_cast<std::size_t>(2 * half + 1));
+  for (long k = -half; k <= half; ++k) {
+    const double z = k * dx / sigma;
+    w[static_cast<std::size_t>(k + half)] = std::exp(-0.5 * z * z);
+  }
+  std::vector<double> s(static_cast<std::size_t>(m), 0.0);
+  for (long j = 0; j < m; ++j) {
+    const double hj = h[static_cast<std::size_t>(j)];
+    if (hj == 0) continue;
+    for (long k = -half; k <= half; ++k) s[reflect(j + k)] += hj * w[static_cast<std::size_t>(k + half)];
+  }
+  if (omega)
+    for (long j = 0; j < m; ++j) s[static_cast<std::size_t>(j)] /= std::sin((j + 0.5) * dx);
+  const long first = std::clamp(static_cast<long>(std::ceil(lo / dx - 0.5)), 0L, static_cast<long>(m) - 1);
+  const auto best = static_cast<long>(std::max_element(s.begin() + first, s.end()) - s.begin());
+  const double y0 = s[reflect(best - 1)], y1 = s[static_cast<std::size_t>(best)], y2 = s[reflect(best + 1)];
+  const double curv = y0 - 2 * y1 + y2;
+  const double shift = curv < 0 ? std::clamp(0.5 * (y0 - y2) / curv, -0.5, 0.5) : 0.0;
+  return std::clamp((best + 0.5 + shift) * dx, std::clamp(lo, 0.0, kPi), kPi);
+}
+
+double psi_median(std::vector<double> psi) {
+  psi.erase(std::remove_if(psi.begin(), psi.end(), [](double p) { return !std::isfinite(p); }), psi.end());
+  if (psi.empty()) return std::numeric_limits<double>::quiet_NaN();
+  const std::size_t n = psi.size(), k = n / 2;
+  std::nth_element(psi.begin(), psi.begin() + static_cast<std::ptrdiff_t>(k), psi.end());
+  const double hi = psi[k];
+  if (n % 2) return hi;
+  const double lo = *std::max_element(psi.begin(), psi.begin() + static_cast<std::ptrdiff_t>(k));
+  return 0.5 * (lo + hi);
+}
+
+const Psi0Candidate& ScatterResult::candidate(const std::string& name) const {
+  for (const auto& c : candidates)
+    if (c.name == name) return c;
+  throw std::logic_error("ScatterResult: no candidate " + name);
+}
 
 double radial_velocity(const Eigen::Vector3d& position, const Eigen::Vector3d& velocity) {
   const Eigen::Vector2d rp = position.head<2>();
@@ -66,7 +184,89 @@ double velocity_azimuth(const Eigen::Vector3d& velocity) {
   return std::atan2(velocity.x(), velocity.y());
 }
 
-ScatterResult analyse_scatter(const std::vector<ScatterSample>& seeds, int bins) {
+namespace {
+// The candidate definitions of psi0 and the kept fraction; psi0* become the chosen candidate's.
+void add_candidates(ScatterResult& r, const std::vector<ScatterSample>& seeds, int bins,
+                    const ScatterChoice& choice) {
+  const std::size_t S = seeds.size();
+  // Per selection (0: all, 1: deflected), per seed: u_r, u_z and psi of the kept grains.
+  struct Kept {
+    std::vector<double> ur, uz, psi;
+  };
+  std::vector<std::array<Kept, 2>> per(S);
+  std::array<Kept, 2> pooled;
+  std::size_t offset = 0;
+  for (std::size_t s = 0; s < S; ++s) {
+    const auto& smp = seeds[s];
+    for (Eigen::Index i = 0; i < smp.velocity.cols(); ++i) {
+      const Eigen::Vector3d v = smp.velocity.col(i);
+      const double psi = r.psi[offset + static_cast<std::size_t>(i)];
+      const double ur = radial_velocity(smp.position.col(i), v), uz = -v.z();
+      for (int sel = 0; sel < 2; ++sel) {
+        if (sel == 1 && !(psi > choice.min_psi)) continue;
+        for (Kept* k : {&per[s][static_cast<std::size_t>(sel)], &pooled[static_cast<std::size_t>(sel)]}) {
+          k->ur.push_back(ur);
+          k->uz.push_back(uz);
+          k->psi.push_back(psi);
+        }
+      }
+    }
+    offset += static_cast<std::size_t>(smp.velocity.cols());
+    r.kept_counts.push_back(static_cast<std::int64_t>(per[s][1].psi.size()));
+    r.kept_fraction_seed.push_back(static_cast<double>(per[s][1].psi.size()) /
+                                   static_cast<double>(per[s][0].psi.size()));
+  }
+  const double n_all = static_cast<double>(pooled[0].psi.size());
+  r.kept_fraction = static_cast<double>(pooled[1].psi.size()) / n_all;
+  r.kept_fraction_sem = sem(r.kept_fraction_seed);
+  r.kept_fraction_sem_grains = n_all > 1 ? std::sqrt(r.kept_fraction * (1 - r.kept_fraction) / n_all) : 0.0;
+  for (const auto& est : kScatterEstimators) {
+    for (int sel = 0; sel < 2; ++sel) {
+      Psi0Candidate c;
+      c.name = "psi0_" + est + "_" + kScatterSelections[static_cast<std::size_t>(sel)];
+      const Kept& all = pooled[static_cast<std::size_t>(sel)];
+      const double lo = sel == 1 ? choice.min_psi : 0.0;
+      auto value_of = [&](const Kept& k) {
+        if (est == "mean") return mean_direction(k.ur, k.uz).value;
+        if (est == "median") return psi_median(k.psi);
+        return psi_peak(k.psi, bins, est == "peak_omega", lo);
+      };
+      for (std::size_t s = 0; s < S; ++s) c.seed.push_back(value_of(per[s][static_cast<std::size_t>(sel)]));
+      c.value = value_of(all);
+      c.sem = sem(c.seed);
+      if (all.psi.empty()) {
+        c.sem_grains = std::numeric_limits<double>::quiet_NaN();
+      } else if (est == "mean") {
+        c.sem_grains = mean_direction(all.ur, all.uz).sem_grains;
+      } else if (est == "median") {
+        c.sem_grains = bootstrap_sem(all.psi, est, [](const std::vector<double>& x) { return psi_median(x); });
+      } else {
+        const bool omega = est == "peak_omega";
+        c.sem_grains = bootstrap_sem(all.psi, est,
+                                     [&](const std::vector<double>& x) { return psi_peak(x, bins, omega, lo); });
+      }
+      r.candidates.push_back(std::move(c));
+    }
+  }
+  // psi0_mean_all is psi0 as computed above (the same sums), so the default stays bit for bit.
+  for (auto& c : r.candidates)
+    if (c.name == "psi0_mean_all") {
+      c.value = r.psi0;
+      c.sem = r.psi0_sem;
+      c.sem_grains = r.psi0_sem_grains;
+      c.seed = r.psi0_seed;
+    }
+  r.chosen = choice.candidate();
+  const Psi0Candidate& chosen = r.candidate(r.chosen);
+  r.psi0 = chosen.value;
+  r.psi0_sem = chosen.sem;
+  r.psi0_sem_grains = chosen.sem_grains;
+  r.psi0_seed = chosen.seed;
+}
+}  // namespace
+
+ScatterResult analyse_scatter(const std::vector<ScatterSample>& seeds, int bins,
+                              const ScatterChoice& choice) {
   if (seeds.empty()) throw std::logic_error("analyse_scatter: no seeds");
   if (bins < 1) throw std::logic_error("analyse_scatter: bins < 1");
   ScatterResult r;
@@ -149,6 +349,7 @@ ScatterResult analyse_scatter(const std::vector<ScatterSample>& seeds, int bins)
         std::sqrt(var_of_mean(sc[static_cast<std::size_t>(k)], sc2[static_cast<std::size_t>(k)]));
   histogram(r.psi, 0, kPi, bins, r.psi_edges, r.psi_hist, r.psi_pdf);
   histogram(r.phi, -kPi, kPi, bins, r.phi_edges, r.phi_hist, r.dN_dphi);
+  add_candidates(r, seeds, bins, choice);
   return r;
 }
 
@@ -157,6 +358,15 @@ void ScatterSpec::validate() const {
   if (bins < 1 || bins > 100000) fail("--bins {} is out of range: must be in [1, 100000]", bins);
   if (tmin && !std::isfinite(*tmin)) fail("--tmin {:g} is not a finite number", *tmin);
   if (tmax && !std::isfinite(*tmax)) fail("--tmax {:g} is not a finite number", *tmax);
+  auto member = [](const std::vector<std::string>& set, const std::string& x) {
+    return std::find(set.begin(), set.end(), x) != set.end();
+  };
+  if (!member(kScatterSelections, choice.select))
+    fail("--select {} is not one of: all, deflected", choice.select);
+  if (!member(kScatterEstimators, choice.estimator))
+    fail("--estimator {} is not one of: mean, peak, peak_omega, median", choice.estimator);
+  if (!(choice.min_psi >= 0 && choice.min_psi < kPi))
+    fail("--min-psi {:g} is out of range: must be in [0, pi)", choice.min_psi);
   if (tmin && tmax && !(*tmin < *tmax))
     fail("--tmin {:g} --tmax {:g} is an empty window (need tmin < tmax)", *tmin, *tmax);
   std::set<std::string> seen;
@@ -332,7 +542,13 @@ void run_scatter(const ScatterSpec& spec, const std::string& output, const io::P
     const auto jet = f.parameters("jetgen");
     seeds.push_back(jet.has("seed") ? jet.real("seed") : NAN);
   }
-  const ScatterResult r = analyse_scatter(samples, spec.bins);
+  const ScatterResult r = analyse_scatter(samples, spec.bins, spec.choice);
+  if (spec.choice.select == "deflected")
+    for (std::size_t k = 0; k < files.size(); ++k)
+      if (r.kept_counts[k] == 0)
+        fail("{}: none of its {} scattered grain{} has psi > --min-psi {:g} (--select deflected "
+             "needs one or more per seed)",
+             files[k].path(), r.counts[k], r.counts[k] == 1 ? "" : "s", spec.choice.min_psi);
   std::vector<const io::InputFile*> inputs_of;
   for (const auto& f : files) inputs_of.push_back(&f);
   const Unfinished unfinished = find_unfinished(inputs_of, prov.tool, [&](std::size_t k) {
@@ -350,6 +566,9 @@ void run_scatter(const ScatterSpec& spec, const std::string& output, const io::P
   if (spec.tmin) par.set("tmin", *spec.tmin);
   if (spec.tmax) par.set("tmax", *spec.tmax);
   par.set("bins", spec.bins);
+  par.set("select", spec.choice.select);
+  par.set("min_psi", spec.choice.min_psi);
+  par.set("estimator", spec.choice.estimator);
   unfinished.record(par);
   par.set("v_n_normalisation", "v_n = <cos n phi> (v_0 = 1); dN/dphi = (N/2pi)(1 + 2 sum v_n cos n phi)");
   par.set("phi_convention", "azimuth of the velocity, atan2(v_x, v_y), from the y axis");
@@ -385,7 +604,36 @@ void run_scatter(const ScatterSpec& spec, const std::string& output, const io::P
   put(g, "D_jet", geo.D_jet);
   put(g, "eps", geo.eps);
   h5::write_attr(g, "v_n_normalisation", std::string("<cos n phi>"));
-  h5::write_attr(g, "psi0", std::string("atan2(<v_r>, <-v_z>) pooled over all grains of all seeds"));
+  h5::write_attr(g, "psi0", r.chosen == "psi0_mean_all"
+                                ? std::string("atan2(<v_r>, <-v_z>) pooled over all grains of all seeds")
+                                : "candidates/" + r.chosen + " (/parameters/scatter select, min_psi, estimator)");
+  {
+    h5::Handle c = h5::create_group(g, "candidates");
+    for (const auto& k : r.candidates) {
+      put(c, k.name, k.value);
+      put(c, k.name + "_sem", k.sem);
+      put(c, k.name + "_sem_grains", k.sem_grains);
+      put(c, k.name + "_seed", k.seed);
+    }
+    put(c, "kept_counts", r.kept_counts);
+    put(c, "kept_fraction", r.kept_fraction);
+    put(c, "kept_fraction_sem", r.kept_fraction_sem);
+    put(c, "kept_fraction_sem_grains", r.kept_fraction_sem_grains);
+    put(c, "kept_fraction_seed", r.kept_fraction_seed);
+    put(c, "min_psi", spec.choice.min_psi);
+    h5::write_attr(c, "names", std::string("psi0_<estimator>_<selection>: estimator mean = atan2(<v_r>, <-v_z>), "
+                                           "peak = argmax dN/dpsi, peak_omega = argmax dN/dOmega, median = "
+                                           "median of psi; selection all, or deflected = psi > min_psi"));
+    h5::write_attr(c, "peak_kernel",
+                   fmt::format("Gaussian, std pi/bins, on {} nodes per bin (at most {}), reflected at 0 "
+                               "and pi, parabola through the largest node and its neighbours",
+                               kPeakSubdivisions, kPeakMaxNodes));
+    h5::write_attr(c, "grain_errors", fmt::format("*_sem_grains: delta method (mean), std over {} bootstrap "
+                                                  "resamples of the pooled grains (peak, peak_omega, median)",
+                                                  kGrainBootstrap));
+    h5::write_attr(c, "chosen", r.chosen);
+    h5::write_attr(c, "kept", std::string("grains with psi > min_psi: counts per seed, fraction of all"));
+  }
   h5::write_attr(g, "sem", std::string("*_sem: over seeds, sample std of per-seed values / sqrt(seeds), 0 "
                                        "with one seed; *_sem_grains: grain-level error of the pooled value"));
   h5::write_attr(g, "phi", std::string("azimuth of the velocity from the y axis, atan2(v_x, v_y), in (-pi, pi]"));

@@ -22,6 +22,31 @@
 // sqrt(S) (zero with one seed, as docs/FORMAT.md wants). Grain-level errors of the pooled values
 // (`*_sem_grains`: std / sqrt(N) for v_n and psi_mean, the delta method for psi0) are written
 // beside them, useful with a single seed.
+//
+// CANDIDATE DEFINITIONS OF psi0 (docs/ANALYSIS.md, "scatter: which psi0"). The default psi0 is the
+// mean momentum direction over ALL grains, the definition of the experiment the paper compares
+// with (Cheng et al. 2007); the paper itself does not say which grains count or how psi0 is
+// measured, and a mean over all grains goes to 0 for a vanishing target (every grain passes
+// undeflected). Every run therefore also writes, per seed and pooled, each candidate
+//   psi0_<estimator>_<selection>,
+//   selection  all: every grain; deflected: only grains with psi > min_psi (deflected by the
+//              target rather than passing it);
+//   estimator  mean: atan2(<v_r>, <-v_z>) over the selection;
+//              peak: the psi at the maximum of dN/dpsi; peak_omega: the psi at the maximum of
+//              the solid-angle density dN/dOmega = dN/(2 pi sin psi dpsi); both from a kernel
+//              estimate (below), so they move smoothly with the data rather than by a bin;
+//              median: the median of psi.
+// and the kept fraction (deflected / all). ScatterChoice picks the one reported as psi0
+// (psi0, psi0_sem, psi0_sem_grains, psi0_seed), which is what fitkin psi0 fits.
+// PEAK: psi is linearly binned on a grid of kPeakSubdivisions * bins nodes over [0, pi] (at most
+// kPeakMaxNodes, at least bins), smoothed with a Gaussian of standard deviation pi / bins (the
+// width of one histogram bin), reflected at 0 and pi so that no mass leaves [0, pi]; the largest
+// node and its two neighbours are refined by a parabola. dN/dOmega divides the smoothed dN/dpsi by
+// sin psi at the nodes (never exactly 0 or pi). The angles are not folded: psi > pi/2 (thrown
+// back) stays > pi/2, and a mean with <-v_z> < 0 gives psi0 > pi/2.
+// GRAIN-LEVEL ERRORS of the peak and median candidates are bootstrap ones: kGrainBootstrap
+// resamples of the pooled grains with a fixed stream (so outputs are reproducible); the mean
+// candidates use the delta method as psi0 does.
 #include <array>
 #include <optional>
 #include <string>
@@ -49,6 +74,34 @@ struct ScatterSample {
   Eigen::Matrix3Xd velocity;
 };
 
+inline constexpr int kPeakSubdivisions = 16;
+inline constexpr int kPeakMaxNodes = 16384;
+inline constexpr int kGrainBootstrap = 200;
+inline constexpr double kDefaultMinPsi = 0.1;  // rad, about 6 degrees
+
+// Which grains count and how psi0 is measured (the candidate written as /scatter/psi0).
+struct ScatterChoice {
+  std::string select = "all";      // all | deflected
+  double min_psi = kDefaultMinPsi; // deflected: psi > min_psi
+  std::string estimator = "mean";  // mean | peak | peak_omega | median
+  std::string candidate() const { return "psi0_" + estimator + "_" + select; }
+};
+extern const std::vector<std::string> kScatterSelections, kScatterEstimators;
+
+struct Psi0Candidate {
+  std::string name;  // psi0_<estimator>_<selection>
+  double value = 0, sem = 0, sem_grains = 0;  // pooled; over seeds; grain level
+  std::vector<double> seed;                   // per seed (NaN where a seed keeps no grain)
+};
+
+// The psi at the maximum of dN/dpsi (omega = false) or dN/dOmega (omega = true) by the kernel
+// estimate above, searched on psi >= lo; NaN for no grains. The deflected candidates search
+// above min_psi: the kernel spreads their lowest grains below it, where 1/sin psi would make a
+// spurious maximum of dN/dOmega.
+double psi_peak(const std::vector<double>& psi, int bins, bool omega, double lo = 0);
+// The median of psi (mean of the middle two for an even count); NaN for no grains.
+double psi_median(std::vector<double> psi);
+
 struct ScatterResult {
   std::vector<std::int64_t> counts;  // grains per seed
   std::vector<double> psi, phi;      // per grain, seeds concatenated in input order
@@ -62,15 +115,26 @@ struct ScatterResult {
   std::vector<double> psi_edges, phi_edges;
   std::vector<std::int64_t> psi_hist, phi_hist;
   std::vector<double> psi_pdf, dN_dphi;
+  // Every candidate definition of psi0 (order: estimators outer, selections inner), the chosen
+  // one's name, and the grains with psi > min_psi: per seed, and as a fraction of all.
+  std::vector<Psi0Candidate> candidates;
+  std::string chosen = "psi0_mean_all";
+  std::vector<std::int64_t> kept_counts;
+  double kept_fraction = 0, kept_fraction_sem = 0, kept_fraction_sem_grains = 0;
+  std::vector<double> kept_fraction_seed;
+  const Psi0Candidate& candidate(const std::string& name) const;
 };
 
-// Pure: the statistics of the given seeds (each with at least one grain), `bins` >= 1.
-ScatterResult analyse_scatter(const std::vector<ScatterSample>& seeds, int bins);
+// Pure: the statistics of the given seeds (each with at least one grain), `bins` >= 1; psi0
+// and its errors are the candidate `choice` names (default: the mean over all grains).
+ScatterResult analyse_scatter(const std::vector<ScatterSample>& seeds, int bins,
+                              const ScatterChoice& choice = {});
 
 struct ScatterSpec {
   std::vector<std::string> inputs;  // demrun trajectories, one per seed
   std::optional<double> tmin, tmax; // window on the scattering time (inclusive)
   int bins = 36;
+  ScatterChoice choice;
   void validate() const;
 };
 

@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <fstream>
 
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include "analysis/scatter.hpp"
@@ -269,4 +270,317 @@ TEST_CASE("scatter refuses mixed scenes, missing records and repeated files", "[
   CHECK_THROWS_WITH(run_scatter(spec_of({a, a}), out, prov()), Catch::Contains("given twice"));
   CHECK(!fs::exists(out));
   CHECK(!fs::exists(fs::path(out).replace_extension(".tsv")));
+}
+
+// ---- candidate definitions of psi0 (--select, --min-psi, --estimator) ----
+
+namespace {
+// n grains: a share f0 straight through (psi = 0), the rest in a cone at psi_c; azimuths spread
+// evenly so that every grain's v_r = |v| sin psi.
+std::vector<Grain> through_and_cone(int n, double f0, double psi_c) {
+  std::vector<Grain> g;
+  const int n0 = static_cast<int>(std::lround(f0 * n));
+  for (int i = 0; i < n; ++i) g.push_back({20, i < n0 ? 0.0 : psi_c, 2 * kPi * (i + 0.5) / n - kPi});
+  return g;
+}
+// atan2 of the mean momentum of that mixture (all grains with the same speed).
+double mixed_psi0(double f0, double psi_c) {
+  return std::atan2((1 - f0) * std::sin(psi_c), f0 + (1 - f0) * std::cos(psi_c));
+}
+double cand(const gj::io::InputFile& in, const std::string& name) {
+  return in.real("scatter/candidates/" + name);
+}
+}  // namespace
+
+TEST_CASE("psi_peak follows a cone continuously and not by bins and psi_median", "[scatter][psi0]") {
+  const double bin = kPi / 36;
+  // A point cone moved by a tenth of a bin at a time: the peak stays on it (a bin jump would be
+  // an error of up to bin/2 = 0.044).
+  for (double c = 0.6; c < 0.6 + 2 * bin; c += bin / 10) {
+    INFO("cone at " << c);
+    const std::vector<double> psi(300, c);
+    CHECK(psi_peak(psi, 36, false) == Approx(c).margin(1e-3));
+    CHECK(psi_median(psi) == Approx(c).margin(1e-15));
+  }
+  // Thrown back: a cone at 2.0 rad is reported at 2.0, not folded to pi - 2.0.
+  CHECK(psi_peak(std::vector<double>(100, 2.0), 36, false) == Approx(2.0).margin(1e-3));
+  CHECK(psi_peak(std::vector<double>(100, 2.0), 36, true) == Approx(2.0).margin(5e-3));
+  // A spike at psi = 0 (undeflected grains) peaks at 0: the kernel is reflected at the end.
+  CHECK(psi_peak(std::vector<double>(100, 0.0), 36, false) == Approx(0).margin(1e-12));
+  CHECK(psi_peak(std::vector<double>(100, 0.0), 36, true) == Approx(0).margin(1e-12));
+  // A broad bump: psi = 1.2 + 0.15 * (sum of two uniforms - 1), a triangle peaking at 1.2.
+  gj::Rng rng(gj::derive_seed(4, "test/scatter/peak-triangle"));
+  std::vector<double> tri;
+  for (int i = 0; i < 200000; ++i) tri.push_back(1.2 + 0.15 * (rng.uniform() + rng.uniform() - 1));
+  CHECK(psi_peak(tri, 36, false) == Approx(1.2).margin(0.01));
+  CHECK(psi_median(tri) == Approx(1.2).margin(0.002));
+  CHECK(psi_median({0.0, 0.0, 0.0, 1.0, 1.0}) == 0.0);
+  CHECK(psi_median({0.0, 1.0, 3.0, 2.0}) == 1.5);
+  CHECK(std::isnan(psi_median({})));
+  CHECK(std::isnan(psi_peak({}, 36, false)));
+}
+
+TEST_CASE("undeflected grains: the mean over all mixes them in and deflected or peak give the cone",
+          "[scatter][psi0]") {
+  const double f0 = 0.25, psi_c = 1.1;
+  const auto a = write_traj("mix.h5", through_and_cone(2000, f0, psi_c));
+  const auto out = scratch("mix-out.h5").string();
+  run_scatter(spec_of({a}), out, prov());  // the default: mean over all grains
+  {
+    const gj::io::InputFile in(out);
+    CHECK(in.real("scatter/psi0") == Approx(mixed_psi0(f0, psi_c)).epsilon(1e-12));
+    CHECK(cand(in, "psi0_mean_all") == Approx(mixed_psi0(f0, psi_c)).epsilon(1e-12));
+    CHECK(cand(in, "psi0_mean_deflected") == Approx(psi_c).epsilon(1e-12));
+    CHECK(cand(in, "psi0_peak_deflected") == Approx(psi_c).margin(1e-3));
+    CHECK(cand(in, "psi0_peak_all") == Approx(psi_c).margin(1e-3));  // 75 % in the cone
+    CHECK(cand(in, "psi0_peak_omega_deflected") == Approx(psi_c).margin(5e-3));
+    CHECK(cand(in, "psi0_peak_omega_all") == Approx(0).margin(0.01));  // 1/sin psi: the spike wins
+    CHECK(cand(in, "psi0_median_all") == Approx(psi_c).epsilon(1e-12));
+    CHECK(cand(in, "psi0_median_deflected") == Approx(psi_c).epsilon(1e-12));
+    CHECK(cand(in, "kept_fraction") == Approx(1 - f0).epsilon(1e-12));
+    CHECK(in.integers("scatter/candidates/kept_counts", {1})[0] == 1500);
+    const auto par = in.parameters("scatter");
+    CHECK(par.text("select") == "all");
+    CHECK(par.text("estimator") == "mean");
+    CHECK(par.real("min_psi") == kDefaultMinPsi);
+  }
+  fs::remove(out);
+  ScatterSpec s = spec_of({a});
+  s.choice.select = "deflected";
+  run_scatter(s, out, prov());
+  CHECK(gj::io::InputFile(out).real("scatter/psi0") == Approx(psi_c).epsilon(1e-12));
+  fs::remove(out);
+  s.choice.estimator = "peak";
+  run_scatter(s, out, prov());
+  {
+    const gj::io::InputFile in(out);
+    CHECK(in.real("scatter/psi0") == Approx(psi_c).margin(1e-3));
+    CHECK(in.real("scatter/psi0") == cand(in, "psi0_peak_deflected"));
+    CHECK(in.real("scatter/psi0_sem_grains") == cand(in, "psi0_peak_deflected_sem_grains"));
+    CHECK(in.parameters("scatter").text("select") == "deflected");
+    CHECK(in.parameters("scatter").text("estimator") == "peak");
+  }
+  // More than half straight through: the median over all and the peak over all go to 0, the
+  // deflected ones stay on the cone.
+  fs::remove(out);
+  const auto b = write_traj("mix-most.h5", through_and_cone(1000, 0.6, psi_c));
+  run_scatter(spec_of({b}), out, prov());
+  {
+    const gj::io::InputFile in(out);
+    CHECK(cand(in, "psi0_median_all") == 0.0);
+    CHECK(cand(in, "psi0_peak_all") == Approx(0).margin(1e-12));
+    CHECK(cand(in, "psi0_median_deflected") == Approx(psi_c).epsilon(1e-12));
+    CHECK(cand(in, "psi0_peak_deflected") == Approx(psi_c).margin(1e-3));
+    CHECK(cand(in, "kept_fraction") == Approx(0.4).epsilon(1e-12));
+  }
+}
+
+TEST_CASE("the deflected peaks are searched above min_psi: a broad bump beside a spike at 0",
+          "[scatter][psi0]") {
+  // 30 % straight through, 70 % in a Gaussian bump at 1.0 of width 0.3.
+  gj::Rng rng(gj::derive_seed(6, "test/scatter/bump"));
+  std::vector<Grain> g;
+  const int n = 40000;
+  for (int i = 0; i < n; ++i) {
+    double psi = 0;
+    if (i >= 3 * n / 10) {
+      do {
+        const double u = 1 - rng.uniform(), v = rng.uniform();
+        psi = 1.0 + 0.3 * std::sqrt(-2 * std::log(u)) * std::cos(2 * kPi * v);
+      } while (!(psi > 0.1 && psi < kPi));
+    }
+    g.push_back({20, psi, 2 * kPi * (i + 0.5) / n - kPi});
+  }
+  const auto a = write_traj("bump.h5", g);
+  const auto out = scratch("bump-out.h5").string();
+  run_scatter(spec_of({a}), out, prov());
+  const gj::io::InputFile in(out);
+  // The kernel widens the bump to s^2 = 0.3^2 + (pi/36)^2; the maximum of dN/dOmega of a Gaussian
+  // over sin psi solves (1 - psi)/s^2 = cot psi (bisection).
+  const double s2 = 0.09 + std::pow(kPi / 36, 2);
+  double lo = 0.5, hi = 1.0;
+  for (int k = 0; k < 60; ++k) {
+    const double mid = 0.5 * (lo + hi);
+    ((1 - mid) / s2 - 1 / std::tan(mid) > 0 ? lo : hi) = mid;
+  }
+  CHECK(cand(in, "psi0_peak_omega_deflected") == Approx(lo).margin(0.03));
+  CHECK(cand(in, "psi0_peak_deflected") == Approx(1.0).margin(0.03));
+  CHECK(cand(in, "psi0_peak_all") == Approx(0).margin(1e-12));  // the spike
+  CHECK(cand(in, "psi0_peak_omega_all") == Approx(0).margin(1e-12));
+  CHECK(cand(in, "psi0_median_deflected") == Approx(1.0).margin(0.01));
+  CHECK(cand(in, "psi0_peak_omega_deflected_sem_grains") > 0);
+  CHECK(cand(in, "psi0_peak_omega_deflected_sem_grains") < 0.03);
+  // psi_peak itself: never below lo.
+  CHECK(psi_peak({0.0, 0.0, 0.0, 0.5}, 36, true, 0.4) >= 0.4);
+}
+
+TEST_CASE("thrown back: psi0 > pi/2 is reported as such also when <-v_z> < 0", "[scatter][psi0]") {
+  const auto a = write_traj("back.h5", through_and_cone(600, 0.0, 2.0));
+  const auto out = scratch("back-out.h5").string();
+  run_scatter(spec_of({a}), out, prov());
+  {
+    const gj::io::InputFile in(out);
+    CHECK(in.real("scatter/psi0") == Approx(2.0).epsilon(1e-12));
+    for (const auto* sel : {"all", "deflected"}) {
+      INFO(sel);
+      CHECK(cand(in, fmt::format("psi0_mean_{}", sel)) == Approx(2.0).epsilon(1e-12));
+      CHECK(cand(in, fmt::format("psi0_peak_{}", sel)) == Approx(2.0).margin(1e-3));
+      CHECK(cand(in, fmt::format("psi0_peak_omega_{}", sel)) == Approx(2.0).margin(5e-3));
+      CHECK(cand(in, fmt::format("psi0_median_{}", sel)) == Approx(2.0).epsilon(1e-12));
+    }
+  }
+  // 30 % straight through, 70 % thrown back at 2.5: <-v_z> = 0.3 + 0.7 cos 2.5 < 0.
+  const double f0 = 0.3, psi_c = 2.5;
+  REQUIRE(f0 + (1 - f0) * std::cos(psi_c) < 0);
+  fs::remove(out);
+  const auto b = write_traj("back-mix.h5", through_and_cone(1000, f0, psi_c));
+  run_scatter(spec_of({b}), out, prov());
+  const gj::io::InputFile in(out);
+  CHECK(mixed_psi0(f0, psi_c) > kPi / 2);
+  CHECK(in.real("scatter/psi0") == Approx(mixed_psi0(f0, psi_c)).epsilon(1e-12));
+  CHECK(cand(in, "psi0_mean_deflected") == Approx(psi_c).epsilon(1e-12));
+  CHECK(cand(in, "psi0_peak_deflected") == Approx(psi_c).margin(1e-3));
+}
+
+TEST_CASE("candidates per seed and pooled with errors over seeds", "[scatter][psi0]") {
+  const double psi_c = 0.9;
+  const std::vector<double> f0 = {0.2, 0.4, 0.3};
+  const std::vector<int> n = {500, 400, 600};
+  std::vector<std::string> files;
+  for (std::size_t s = 0; s < 3; ++s) {
+    Scene sc;
+    sc.seed = 21 + static_cast<std::int64_t>(s);
+    files.push_back(write_traj(fmt::format("seeds-{}.h5", s), through_and_cone(n[s], f0[s], psi_c), sc));
+  }
+  const auto out = scratch("seeds-out.h5").string();
+  ScatterSpec spec = spec_of(files);
+  spec.choice.select = "deflected";
+  spec.choice.estimator = "median";
+  spec.choice.min_psi = 0.5;
+  run_scatter(spec, out, prov());
+  const gj::io::InputFile in(out);
+  const auto kept = in.integers("scatter/candidates/kept_counts", {3});
+  const auto frac = in.reals("scatter/candidates/kept_fraction_seed", {3});
+  const auto mean_all = in.reals("scatter/candidates/psi0_mean_all_seed", {3});
+  const auto mean_defl = in.reals("scatter/candidates/psi0_mean_deflected_seed", {3});
+  double total = 0, total_kept = 0, m = 0;
+  for (std::size_t s = 0; s < 3; ++s) {
+    INFO("seed " << s);
+    CHECK(kept[s] == std::lround((1 - f0[s]) * n[s]));
+    CHECK(frac[s] == Approx(1 - f0[s]).epsilon(1e-12));
+    CHECK(mean_all[s] == Approx(mixed_psi0(f0[s], psi_c)).epsilon(1e-12));
+    CHECK(mean_defl[s] == Approx(psi_c).epsilon(1e-12));
+    total += n[s];
+    total_kept += static_cast<double>(kept[s]);
+    m += frac[s] / 3;
+  }
+  double var = 0;
+  for (double f : frac) var += (f - m) * (f - m) / 2;
+  CHECK(cand(in, "kept_fraction") == Approx(total_kept / total).epsilon(1e-12));
+  CHECK(cand(in, "kept_fraction_sem") == Approx(std::sqrt(var / 3)).epsilon(1e-9));
+  CHECK(cand(in, "psi0_mean_all") == Approx(mixed_psi0(1 - total_kept / total, psi_c)).epsilon(1e-12));
+  CHECK(cand(in, "psi0_mean_all_sem") > 0);
+  CHECK(cand(in, "psi0_mean_deflected_sem") == Approx(0).margin(1e-12));
+  // The chosen candidate is /scatter/psi0 with its errors and per-seed values.
+  CHECK(in.real("scatter/psi0") == Approx(psi_c).epsilon(1e-12));
+  CHECK(in.reals("scatter/psi0_seed", {3}) == in.reals("scatter/candidates/psi0_median_deflected_seed", {3}));
+  CHECK(in.real("scatter/psi0_sem") == cand(in, "psi0_median_deflected_sem"));
+  CHECK(in.parameters("scatter").real("min_psi") == 0.5);
+  CHECK(in.parameters("scatter").text("estimator") == "median");
+  // The default on the same seeds: psi0 is the mean over all, as before the candidates existed.
+  const auto out2 = scratch("seeds-default.h5").string();
+  run_scatter(spec_of(files), out2, prov());
+  const gj::io::InputFile d(out2);
+  CHECK(d.real("scatter/psi0") == cand(in, "psi0_mean_all"));
+  CHECK(d.real("scatter/psi0_sem") == cand(in, "psi0_mean_all_sem"));
+  CHECK(d.reals("scatter/psi0_seed", {3}) == mean_all);
+}
+
+TEST_CASE("scatter with --select deflected refuses a seed with no deflected grain and bad choices are refused",
+          "[scatter][psi0]") {
+  Scene s2;
+  s2.seed = 2;
+  const auto a = write_traj("none-a.h5", through_and_cone(100, 0.5, 1.0));
+  const auto b = write_traj("none-b.h5", through_and_cone(100, 1.0, 1.0), s2);  // all straight
+  const auto out = scratch("none-out.h5").string();
+  ScatterSpec s = spec_of({a, b});
+  run_scatter(s, out, prov());  // the default counts every grain
+  CHECK(gj::io::InputFile(out).real("scatter/candidates/kept_fraction") == Approx(0.25));
+  fs::remove(out);
+  fs::remove(fs::path(out).replace_extension(".tsv"));
+  // The seed that keeps no grain has NaN deflected candidates (the pooled ones are defined).
+  std::vector<ScatterSample> smp(2);
+  for (std::size_t k = 0; k < 2; ++k) {
+    const auto g = through_and_cone(100, k ? 1.0 : 0.5, 1.0);
+    smp[k].position.resize(3, 100);
+    smp[k].velocity.resize(3, 100);
+    for (int i = 0; i < 100; ++i) {
+      const auto& q = g[static_cast<std::size_t>(i)];
+      smp[k].position.col(i) << std::sin(q.phi), std::cos(q.phi), 0;
+      smp[k].velocity.col(i) << std::sin(q.psi) * std::sin(q.phi), std::sin(q.psi) * std::cos(q.phi),
+          -std::cos(q.psi);
+    }
+  }
+  const ScatterResult r = analyse_scatter(smp, 36);
+  CHECK(r.kept_counts == std::vector<std::int64_t>{50, 0});
+  CHECK(r.chosen == "psi0_mean_all");
+  CHECK(r.psi0 == r.candidate("psi0_mean_all").value);
+  ScatterChoice median;
+  median.estimator = "median";
+  // Seed 0: 50 of 100 at 0, 50 at 1.0; seed 1: 100 at 0. Pooled: 150 of 200 at 0.
+  CHECK(analyse_scatter(smp, 36, median).psi0 == 0.0);
+  const auto per_seed = analyse_scatter(smp, 36, median).psi0_seed;
+  REQUIRE(per_seed.size() == 2);
+  CHECK(per_seed[0] == Approx(0.5).epsilon(1e-12));
+  CHECK(per_seed[1] == 0.0);
+  CHECK(analyse_scatter(smp, 36, median).chosen == "psi0_median_all");
+  CHECK(std::isnan(r.candidate("psi0_mean_deflected").seed[1]));
+  CHECK(std::isnan(r.candidate("psi0_peak_deflected").seed[1]));
+  CHECK(r.candidate("psi0_mean_deflected").value == Approx(1.0).epsilon(1e-12));
+  s.choice.select = "deflected";
+  CHECK_THROWS_WITH(run_scatter(s, out, prov()),
+                    Catch::Contains(b) && Catch::Contains("psi > --min-psi 0.1"));
+  CHECK(!fs::exists(out));
+  CHECK(!fs::exists(fs::path(out).replace_extension(".tsv")));
+  s = spec_of({a});
+  s.choice.select = "some";
+  CHECK_THROWS_WITH(run_scatter(s, out, prov()), Catch::Contains("--select some"));
+  s = spec_of({a});
+  s.choice.estimator = "mode";
+  CHECK_THROWS_WITH(run_scatter(s, out, prov()), Catch::Contains("--estimator mode"));
+  for (const double bad : {-0.1, kPi, std::nan("")}) {
+    s = spec_of({a});
+    s.choice.min_psi = bad;
+    CHECK_THROWS_WITH(run_scatter(s, out, prov()), Catch::Contains("--min-psi"));
+  }
+  CHECK(!fs::exists(out));
+}
+
+TEST_CASE("the scatter binary takes --select --min-psi --estimator", "[scatter][psi0][cli]") {
+  const auto a = write_traj("cli-mix.h5", through_and_cone(400, 0.25, 1.1));
+  const auto out = scratch("cli-out.h5").string(), err = scratch("cli-err.txt").string();
+  const std::string bin = std::string(GRANJET_BIN_DIR) + "/scatter " + a;
+  const std::string cmd = bin + " --select deflected --min-psi 0.2 --estimator peak -o " + out + " 2>" + err;
+  CHECK(std::system(cmd.c_str()) == 0);
+  {
+    const gj::io::InputFile in(out);
+    CHECK(in.real("scatter/psi0") == Approx(1.1).margin(1e-3));
+    CHECK(in.parameters("scatter").text("select") == "deflected");
+    CHECK(in.parameters("scatter").text("estimator") == "peak");
+    CHECK(in.parameters("scatter").real("min_psi") == 0.2);
+  }
+  for (const std::string bad : {" --select most", " --estimator mode"}) {
+    INFO(bad);
+    fs::remove(out);
+    const std::string c = bin + bad + " -o " + out + " 2>" + err;
+    const int status = std::system(c.c_str());
+    REQUIRE(WIFEXITED(status));
+    CHECK(WEXITSTATUS(status) == 1);  // an invalid option value, as for every tool
+    CHECK(!fs::exists(out));
+    std::ifstream in(err);
+    std::string line, rest;
+    std::getline(in, line);
+    CHECK(line.rfind("scatter: ", 0) == 0);
+    CHECK(!std::getline(in, rest));
+  }
 }
