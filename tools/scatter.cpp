@@ -36,8 +36,7 @@ int main(int argc, char** argv) {
       "over seeds, _sem_grains, _seed) and kept_fraction, the share of grains with psi > "
       "--min-psi; --select and --estimator only choose the one written as /scatter/psi0 (what "
       "fitkin psi0 fits), and /parameters/scatter records them. The default, the mean momentum "
-      "direction over all grains, is the definition of the experiment the paper compares with "
-      "(Cheng et al. 2007); it goes to 0 for a vanishing target, where every grain passes "
+      "direction over all grains, is the definition of docs/MODEL.md; it goes to 0 for a vanishing target, where every grain passes "
       "undeflected. peak and peak_omega are the maxima of dN/dpsi and of dN/dOmega = dN/(2 pi sin "
       "psi dpsi), smoothed with a Gaussian of one bin's width (pi/--bins) and refined by a "
       "parabola. Angles are not folded: grains thrown back give psi0 > pi/2.",

@@ -24,8 +24,8 @@
 // beside them, useful with a single seed.
 //
 // CANDIDATE DEFINITIONS OF psi0 (docs/ANALYSIS.md, "scatter: which psi0"). The default psi0 is the
-// mean momentum direction over ALL grains, the definition of the experiment the paper compares
-// with (Cheng et al. 2007); the paper itself does not say which grains count or how psi0 is
+// mean momentum direction over ALL grains, the definition docs/MODEL.md fixes; the paper itself
+// does not say which grains count or how psi0 is
 // measured, and a mean over all grains goes to 0 for a vanishing target (every grain passes
 // undeflected). Every run therefore also writes, per seed and pooled, each candidate
 //   psi0_<estimator>_<selection>,
