@@ -63,6 +63,11 @@ int main(int argc, char** argv) {
     app.add_option("--wake-margin", o.params.wake_margin, "distance ahead of the disturbance at which the crystal wakes [d]")
         ->check(in_range(2.5, 1000))->capture_default_str();
     app.add_flag("--virial", o.virial, "write the per-grain contact virial (meshstats needs it)");
+    app.add_option("--virial-wall", o.virial_wall,
+                   "1: the grain-wall contacts give their grain half of their virial (the default); "
+                   "0: grain pairs only, a reading of the paper's sum over the particles in a mesh "
+                   "(recorded as virial_wall = 0)")
+        ->needs("--virial")->capture_default_str();
     app.add_flag("--float32", o.float32, "store frames in single precision");
     app.add_option("--margin-r", o.margin_r, "zone radius beyond the target rim [d]")->check(non_negative())->capture_default_str();
     app.add_option("--margin-z", o.margin_z, "zone floor below the target surface [d]")->check(non_negative())->capture_default_str();

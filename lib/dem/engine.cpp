@@ -12,7 +12,7 @@ std::unique_ptr<ForceEngine> make_engine(const DemParams::Resolved& p) {
   return p.mu > 0 ? make_frictional_engine(p) : make_frictionless_engine(p);
 }
 
-Eigen::Matrix<double, 9, Eigen::Dynamic> grain_virial(const System& s) {
+Eigen::Matrix<double, 9, Eigen::Dynamic> grain_virial(const System& s, bool with_wall) {
   const Eigen::Index ng = s.n_grains;
   const auto& L = s.list;
   Eigen::Matrix<double, 9, Eigen::Dynamic> w = Eigen::Matrix<double, 9, Eigen::Dynamic>::Zero(9, ng);
@@ -28,7 +28,7 @@ Eigen::Matrix<double, 9, Eigen::Dynamic> grain_virial(const System& s) {
   for (Eigen::Index p = 0; p < ng; ++p) {
     // Only pairs in contact carry a force (the others' slots hold nothing meaningful: System).
     for (auto k = L.start[p]; k < L.start[p + 1]; ++k)
-      if (s.touching[k]) w.col(p) += half(k, p, L.partner[k]);
+      if (s.touching[k] && (with_wall || L.partner[k] < ng)) w.col(p) += half(k, p, L.partner[k]);
     for (auto m = L.rstart[p]; m < L.rstart[p + 1]; ++m) {
       const auto k = L.rslot[m];
       if (!s.touching[k]) continue;

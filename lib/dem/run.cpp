@@ -50,8 +50,8 @@ struct SignalGuard {
 class TrajectoryWriter {
  public:
   // Creates the elements (fresh run) or reopens them (resume).
-  TrajectoryWriter(io::OutputFile& out, const System& s, bool virial, bool float32, bool reopen)
-      : out_(out), virial_(virial) {
+  TrajectoryWriter(io::OutputFile& out, const System& s, bool virial, bool virial_wall, bool float32, bool reopen)
+      : out_(out), virial_(virial), virial_wall_(virial_wall) {
     const auto ng = static_cast<hsize_t>(s.n_grains), nw = static_cast<hsize_t>(s.n_wall);
     const h5::Storage fs = float32 ? h5::Storage::f32 : h5::Storage::f64;
     hid_t root = out.root();
@@ -117,7 +117,7 @@ class TrajectoryWriter {
     f->v = s.v.leftCols(ng);
     if (s.has_spin) f->w = s.w.leftCols(ng);
     f->state = s.state;
-    if (virial_) f->virial = grain_virial(s);
+    if (virial_) f->virial = grain_virial(s, virial_wall_);
     f->wall_x = s.x.rightCols(s.n_wall);
     f->wall_v = s.v.rightCols(s.n_wall);
     f->ke = sim.grain_kinetic_energy();
@@ -200,7 +200,7 @@ class TrajectoryWriter {
   }
 
   io::OutputFile& out_;
-  bool virial_;
+  bool virial_, virial_wall_;
   io::TimeElement pos_, vel_, spin_, state_, vir_, wpos_, wvel_;
   io::TimeElement ke_, wke_, contacts_, overlap_, force_, flight_;
   h5::Appendable sc_id_, sc_time_, sc_pos_, sc_vel_;
@@ -399,7 +399,7 @@ struct Setup {
   Zone zone;
   double t_end = 250, frame_dt = 1, overlap_limit = 0.2;
   std::int64_t frame_every = 1;
-  bool virial = false, float32 = false;
+  bool virial = false, virial_wall = true, float32 = false;
 };
 
 DemParams::Resolved resolved_from(const Parameters& p, const std::string& where) {
@@ -439,6 +439,7 @@ Parameters setup_parameters(const Setup& s) {
   p.set("zone_radius", s.zone.radius);
   p.set("z_min", s.zone.z_min);
   p.set("virial", static_cast<std::int64_t>(s.virial));
+  if (!s.virial_wall) p.set("virial_wall", std::int64_t{0});  // (absent: 1, as before the option)
   p.set("float32", static_cast<std::int64_t>(s.float32));
   p.set("overlap_limit", s.overlap_limit);
   return p;
@@ -486,6 +487,7 @@ void run_demrun(const RunOptions& opt, const io::Provenance& prov) {
     set.frame_every = p.integer("frame_every", where);
     set.zone = {p.real("zone_radius", where), p.real("z_min", where)};
     set.virial = p.integer("virial", where) != 0;
+    set.virial_wall = !p.has("virial_wall") || p.integer("virial_wall", where) != 0;
     set.float32 = p.integer("float32", where) != 0;
     set.overlap_limit = p.real("overlap_limit", where);
     // The stored values are checked as a fresh run's would be: a damaged checkpoint must not
@@ -536,6 +538,7 @@ void run_demrun(const RunOptions& opt, const io::Provenance& prov) {
       fail("--overlap-limit {:g} is out of range: must be in (0, 0.5] d", opt.overlap_limit);
     set.overlap_limit = opt.overlap_limit;
     set.virial = opt.virial;
+    set.virial_wall = opt.virial_wall;
     set.float32 = opt.float32;
     if (!opt.wall.empty()) {
       wall_in.emplace(opt.wall);
@@ -644,14 +647,14 @@ void run_demrun(const RunOptions& opt, const io::Provenance& prov) {
     p.set("resumed_from", opt.resume);
     p.set("resumed_at_step", static_cast<std::int64_t>(s.step));
     out.write_parameters(p);
-    writer = std::make_unique<TrajectoryWriter>(out, s, set.virial, set.float32, true);
+    writer = std::make_unique<TrajectoryWriter>(out, s, set.virial, set.virial_wall, set.float32, true);
   } else {
     out.copy_parameters_from(*jet_in);
     if (wall_in) {
       out.copy_parameters_from(*wall_in);
     }
     out.write_parameters(setup_parameters(set));
-    writer = std::make_unique<TrajectoryWriter>(out, sim.system(), set.virial, set.float32, false);
+    writer = std::make_unique<TrajectoryWriter>(out, sim.system(), set.virial, set.virial_wall, set.float32, false);
     if (wall_in) {
       // Once the writer has made /particles/wall, which the links' particles_group names.
       scene::write_wall_links(out, wall->links, wall->rest);

@@ -19,6 +19,7 @@ struct RunOptions {
   double margin_r = 5, margin_z = 5;  // the interaction zone beyond the target rim / below z = 0
   std::optional<double> zone_radius;  // override R_tar + margin_r (needed for a zone without wall)
   bool virial = false;
+  bool virial_wall = true;            // grain-wall contacts in the virial (false: grain pairs only)
   bool float32 = false;
   double overlap_limit = 0.2;         // [d]
   std::string progress = "auto";

@@ -121,4 +121,24 @@ assert f["particles/grains/position/value"].shape[0] >= 2 and "checkpoint" in c
 PY
 "$D" --resume int.ck.h5 --t-end 3 --progress none -o int2.h5 2>/dev/null; [ $? = 0 ] && ok || bad "resume after SIGINT failed"
 
+# --virial-wall 0: the same run, the virial of grain pairs alone; grains touching no wall particle
+# keep their virial bitwise, the others lose the grain-wall half (checked against the forces' sign:
+# the wall pushes up, so the zz part of a grain resting on it drops); recorded, and kept on resume.
+"$D" --jet jet.h5 --wall wall.h5 --t-end 8 --virial --checkpoint vw.ck.h5 --virial-wall 0 --progress none -o vw0.h5 \
+  && "$D" --jet jet.h5 --wall wall.h5 --t-end 8 --virial --progress none -o vw1.h5 || bad "--virial-wall runs failed"
+"$D" --resume vw.ck.h5 --t-end 9 --progress none -o vw0r.h5 || bad "resume of a --virial-wall 0 run failed"
+"$py" - <<'PY' && ok || bad "--virial-wall 0 does not leave out exactly the grain-wall contacts"
+import h5py, numpy as np
+a, b, r = h5py.File("vw0.h5"), h5py.File("vw1.h5"), h5py.File("vw0r.h5")
+assert a["parameters/demrun"].attrs["virial_wall"] == 0 and "virial_wall" not in b["parameters/demrun"].attrs
+assert r["parameters/demrun"].attrs["virial_wall"] == 0
+assert np.array_equal(a["particles/grains/position/value"][()], b["particles/grains/position/value"][()])
+va, vb = a["particles/grains/virial/value"][-1], b["particles/grains/virial/value"][-1]
+x, w = a["particles/grains/position/value"][-1], a["particles/wall/position/value"][-1]
+d = np.sqrt(((x[:, None, :] - w[None, :, :]) ** 2).sum(-1)).min(1)
+far, near = d > 1.0 + 1e-9, d < 1.0 - 1e-6
+assert far.any() and near.any(), (far.sum(), near.sum())
+assert np.array_equal(va[far], vb[far])
+assert (vb[near, 2, 2] - va[near, 2, 2] > 0).all()   # F_z > 0 from the wall, r_z > 0: a positive half
+PY
 summary "demrun cli"
