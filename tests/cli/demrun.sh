@@ -141,4 +141,10 @@ assert far.any() and near.any(), (far.sum(), near.sum())
 assert np.array_equal(va[far], vb[far])
 assert (vb[near, 2, 2] - va[near, 2, 2] > 0).all()   # F_z > 0 from the wall, r_z > 0: a positive half
 PY
+# --progress: log ends with the one-line summary, none prints nothing, and --help says so.
+"$D" --jet jet.h5 --wall wall.h5 --t-end 2 --progress log -o plog.h5 2>plog.err \
+  && "$D" --jet jet.h5 --wall wall.h5 --t-end 2 --progress none -o pnone.h5 2>pnone.err \
+  && tail -1 plog.err | grep -q "^demrun: .*pair-list builds" && [ ! -s pnone.err ] \
+  && "$D" --help | tr -s ' \n' ' ' | grep -q "none (nothing but notes, warnings and errors); all but none end with a one-line summary" \
+  && ok || { bad "--progress log/none and its --help disagree"; cat plog.err pnone.err; }
 summary "demrun cli"
