@@ -27,6 +27,7 @@ PSI0_FRAME_DT ?= 5
 V2_AREA       ?= 16
 V2_ASPECT     ?= 1 1.5 2 3
 V2_LENGTH     ?= 40
+V2_ORIENTATION ?= aligned
 V2_FILL       ?= 0.9
 V2_MU         ?= 0.2
 V2_E          ?= 0.75

@@ -105,9 +105,12 @@ PSI0_OUT := $(PSI0)/psi0.png $(PSI0)/psi0.tsv $(PSI0)/psi0-fit.tsv $(foreach e,$
 
 # --- 2. v2(eps) ----------------------------------------------------------------------------------------
 V2 := $(P)/v2
+# V2_ORIENTATION=random turns each seed's lattice at random (jetgen --orientation); aligned leaves
+# the points' options, and so their files, as they were
+V2_JET_FLAGS := $(if $(filter random,$(V2_ORIENTATION)), --orientation random)
 v2_semi = $(call calc,sqrt($(V2_AREA) * $1 / 3.14159265))
 $(foreach l,$(V2_ASPECT),$(eval $(call POINT,v2,l$l,$(V2_SEEDS),\
-  --area $(V2_AREA) --aspect $l --length $(V2_LENGTH) --fill $(V2_FILL) --speed 1,\
+  --area $(V2_AREA) --aspect $l --length $(V2_LENGTH) --fill $(V2_FILL) --speed 1$(V2_JET_FLAGS),\
   --diameter $(V2_TARGET),\
   --mu $(V2_MU) --e $(V2_E) --t-end $(V2_T_END) --frame-dt $(V2_FRAME_DT),\
   $(V2_AREA) $(V2_LENGTH) $(V2_FILL) $(V2_MU) $(V2_T_END) $(call calc,$(V2_TARGET) / 2 + 5) $(V2_FRAME_DT) 0)))

@@ -7,7 +7,7 @@ int main(int argc, char** argv) {
   gj::scene::JetSpec spec;
   double diameter = 0, area = 0, length = 0;
   std::int64_t count = 0;
-  std::string output;
+  std::string output, orientation = "aligned";
   CLI::Option *o_diameter = nullptr, *o_area = nullptr, *o_length = nullptr, *o_count = nullptr;
   const gj::cli::ToolInfo info{
       "jetgen",
@@ -33,7 +33,12 @@ int main(int argc, char** argv) {
     o_length->excludes(o_count);
     app.add_option("--fill", spec.fill, "f = phi0/phi_fcc, the fraction of sites kept (0, 1]")
         ->check(gj::cli::above(0, 1))->capture_default_str();
-    gj::cli::add_seed(app, spec.seed, "the vacancies");
+    app.add_option("--orientation", orientation,
+                   "aligned: the fcc cube axes along x, y, z, a site on the axis; random: the lattice "
+                   "turned about z by a random angle and shifted by a random offset within a unit cell "
+                   "(from --seed), so the lattice's axes and phase do not follow the cross-section")
+        ->check(CLI::IsMember({"aligned", "random"}))->capture_default_str();
+    gj::cli::add_seed(app, spec.seed, "the vacancies (and a random orientation)");
     app.add_option("--speed", spec.speed, "incident speed along -z [u0]")
         ->check(gj::cli::in_range(0, 1000))->capture_default_str();
     app.add_option("--gap", spec.gap, "gap between the lowest grain surface and z = 0 [d]; gap + length "
@@ -42,6 +47,7 @@ int main(int argc, char** argv) {
     gj::cli::add_output(app, output);
   };
   auto run = [&](const gj::io::Provenance& prov) {
+    spec.random_orientation = orientation == "random";
     if (o_diameter->count()) spec.diameter = diameter;
     if (o_area->count()) spec.area = area;
     if (o_length->count()) spec.length = length;

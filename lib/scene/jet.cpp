@@ -50,15 +50,29 @@ std::pair<double, double> semi_axes(const JetSpec& spec) {
 
 namespace {
 
+// How the lattice sits in the plane: site (p, q) of the lattice's own frame is at
+// R(angle) (p a/2 + ox, q a/2 + oy).
+struct Placement {
+  double angle = 0, ox = 0, oy = 0;
+};
+
 // The fcc sites of one (001) plane k (z = z0 + k a/2) inside the ellipse, in a fixed order.
 // In units of a/2 the fcc sites are the integer points (p, q, k) with p + q + k even.
-void plane_sites(int k, double ax, double by, double z, std::vector<Eigen::Vector3d>& out) {
-  const int pmax = static_cast<int>(std::ceil(ax / kHalf)) + 1;
-  const int qmax = static_cast<int>(std::ceil(by / kHalf)) + 1;
+void plane_sites(int k, double ax, double by, double z, const Placement& at, std::vector<Eigen::Vector3d>& out) {
+  const bool turned = at.angle != 0 || at.ox != 0 || at.oy != 0;
+  const double reach = turned ? std::max(ax, by) + kLattice : 0;  // the ellipse seen from any angle
+  const int pmax = static_cast<int>(std::ceil((turned ? reach : ax) / kHalf)) + 1;
+  const int qmax = static_cast<int>(std::ceil((turned ? reach : by) / kHalf)) + 1;
+  const double c = std::cos(at.angle), s = std::sin(at.angle);
   for (int q = -qmax; q <= qmax; ++q)
     for (int p = -pmax; p <= pmax; ++p) {
       if (((p + q + k) % 2 + 2) % 2 != 0) continue;
-      const double x = p * kHalf, y = q * kHalf;
+      double x = p * kHalf, y = q * kHalf;
+      if (turned) {
+        const double u = x + at.ox, v = y + at.oy;
+        x = c * u - s * v;
+        y = s * u + c * v;
+      }
       if ((x * x) / (ax * ax) + (y * y) / (by * by) <= 1 + kEdgeTol) out.emplace_back(x, y, z);
     }
 }
@@ -74,6 +88,13 @@ Jet build_jet(const JetSpec& spec) {
   const auto [ax, by] = semi_axes(spec);
   const double z0 = spec.gap + 0.5;  // lowest centre: its surface is `gap` above z = 0
   Rng rng(derive_seed(spec.seed, "jetgen/vacancies"));
+  Placement at;
+  if (spec.random_orientation) {  // a stream of its own: the vacancies' draws stay the same
+    Rng turn(derive_seed(spec.seed, "jetgen/orientation"));
+    at.angle = 2 * kPi * turn.uniform();
+    at.ox = kLattice * turn.uniform();
+    at.oy = kLattice * turn.uniform();
+  }
 
   std::vector<Eigen::Vector3d> sites;
   int planes = 0;
@@ -81,7 +102,7 @@ Jet build_jet(const JetSpec& spec) {
     // Planes with z0 <= z < z0 + L.
     planes = static_cast<int>(std::ceil(*spec.length / kHalf - kEdgeTol));
     for (int k = 0; k < planes; ++k) {
-      plane_sites(k, ax, by, z0 + k * kHalf, sites);
+      plane_sites(k, ax, by, z0 + k * kHalf, at, sites);
       if (static_cast<std::int64_t>(sites.size()) > kMaxSites) fail("jet too large (over {} sites)", kMaxSites);
     }
   } else {
@@ -94,7 +115,7 @@ Jet build_jet(const JetSpec& spec) {
              "(demrun refuses positions beyond 1e6 d; a wider cross-section holds the grains in less length)",
              *spec.count, spec.gap);
       plane.clear();
-      plane_sites(planes, ax, by, z0 + planes * kHalf, plane);
+      plane_sites(planes, ax, by, z0 + planes * kHalf, at, plane);
       if (plane.empty()) fail("the cross-section is too small to hold a lattice site");
       ++planes;
       const auto before = static_cast<std::int64_t>(sites.size());
@@ -165,7 +186,15 @@ Jet build_jet(const JetSpec& spec) {
   p.set("speed", spec.speed);
   p.set("gap", spec.gap);
   p.set("z_lowest", z0);
-  p.set("lattice", "fcc, cube axes along x y z, nearest-neighbour distance 1 d");
+  if (spec.random_orientation) {
+    p.set("orientation", "random");
+    p.set("lattice", "fcc, cube axes turned about z by lattice_angle, origin at lattice_offset, "
+                     "nearest-neighbour distance 1 d");
+    p.set("lattice_angle", at.angle);
+    p.set("lattice_offset", std::vector<double>{at.ox, at.oy});
+  } else {
+    p.set("lattice", "fcc, cube axes along x y z, nearest-neighbour distance 1 d");
+  }
   p.set("lattice_constant", kLattice);
   return jet;
 }

@@ -32,6 +32,11 @@ struct JetSpec {
   double fill = 0.9;                    // f = phi0 / phi_fcc, fraction of lattice sites kept
   std::uint64_t seed = 1;
   double speed = 1.0;                   // in u0
+  // false: the cube axes along x, y, z and a site on the axis (the default); true: the lattice
+  // turned about z by a random angle and shifted in the plane by a random offset within a unit
+  // cell (seeded), so that neither the fcc axes nor the lattice's phase against the cut follow
+  // the cross-section from one seed to the next.
+  bool random_orientation = false;
   double gap = 1.0;                     // lowest grain surface above z = 0, in d
                                         // (gap + length <= kMaxTop)
 

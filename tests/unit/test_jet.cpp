@@ -1,7 +1,9 @@
 // jetgen's lattice: geometry, counts, vacancies, determinism, cross-sections.
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <cmath>
+#include <vector>
 
 #include "core/error.hpp"
 #include "scene/jet.hpp"
@@ -148,4 +150,53 @@ TEST_CASE("bad jet specifications are refused", "[jetgen]") {
   auto fast = circle(5, 5, 0.9);
   fast.speed = std::numeric_limits<double>::infinity();
   CHECK_THROWS_AS(build_jet(fast), InputError);
+}
+
+TEST_CASE("a randomly oriented lattice stays fcc inside the cross-section, at the nominal density",
+          "[jetgen]") {
+  // An ellipse of 16 d^2 and aspect 2 (the v2 study's), 200 d long: the nominal fcc density gives
+  // 16 * 200 * sqrt(2) = 4,525 sites; the aligned lattice, whose rows fit the ellipse, holds about
+  // 16 % more. Turned and shifted at random, the count scatters about the nominal one.
+  JetSpec s;
+  s.area = 16;
+  s.aspect = 2;
+  s.length = 200;
+  s.fill = 1.0;
+  s.random_orientation = true;
+  const double nominal = 16 * 200 * std::sqrt(2.0);
+  const double a = std::sqrt(16 * 2 / kPi), b = std::sqrt(16 / (2 * kPi));
+  double sum = 0, sum2 = 0;
+  std::vector<double> angles;
+  const int seeds = 24;
+  for (int seed = 1; seed <= seeds; ++seed) {
+    s.seed = static_cast<std::uint64_t>(seed);
+    const auto jet = build_jet(s);
+    const auto& x = jet.grains.position;
+    for (Eigen::Index i = 0; i < x.cols(); ++i)
+      REQUIRE(x(0, i) * x(0, i) / (a * a) + x(1, i) * x(1, i) / (b * b) <= 1 + 1e-9);
+    if (seed <= 2) {  // the crystal is intact: nearest neighbours at exactly d, 12 of them inside
+      const auto [dmin, pairs] = nearest(x.leftCols(1500));
+      CHECK(dmin == Approx(1.0).epsilon(1e-9));
+      CHECK(pairs > 2 * 1500);
+    }
+    angles.push_back(jet.params.real("lattice_angle"));
+    const double n = static_cast<double>(x.cols());
+    sum += n;
+    sum2 += n * n;
+  }
+  const double mean = sum / seeds, sd = std::sqrt((sum2 - seeds * mean * mean) / (seeds - 1));
+  CHECK(std::abs(mean - nominal) < 4 * sd / std::sqrt(double(seeds)) + 5);  // unbiased within 4 s.e.
+  s.random_orientation = false;
+  const auto aligned = static_cast<double>(build_jet(s).grains.position.cols());
+  CHECK(aligned > 1.1 * nominal);          // the aligned lattice's excess ...
+  CHECK(std::abs(mean - aligned) > 10 * sd / std::sqrt(double(seeds)));  // ... is gone
+  s.random_orientation = true;
+  std::sort(angles.begin(), angles.end());
+  CHECK(std::adjacent_find(angles.begin(), angles.end()) == angles.end());  // a new angle per seed
+  // The same seed gives the same jet; the vacancies' draws do not depend on the orientation.
+  s.seed = 5;
+  s.fill = 0.9;
+  const auto one = build_jet(s), two = build_jet(s);
+  CHECK(one.grains.position == two.grains.position);
+  CHECK(one.params.integer("vacancies") == std::llround(0.1 * one.params.real("sites")));
 }
