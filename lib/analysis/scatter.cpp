@@ -380,7 +380,9 @@ void ScatterSpec::validate() const {
 const std::vector<std::string> kPerRunKeys = {
     "seed",   "command_line", "version", "threads", "jet",        "wall",
     "output", "config",       "checkpoint", "resume", "wall_time", "elapsed",
-    "resumed_from", "resumed_at_step"};
+    "resumed_from", "resumed_at_step",
+    // a lattice turned at random per seed (jetgen --orientation random) holds its own count
+    "lattice_angle", "lattice_offset", "count", "sites", "vacancies", "fill_realised", "phi0"};
 
 namespace {
 bool same_value(const ParamValue& a, const ParamValue& b) {
