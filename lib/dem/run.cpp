@@ -283,7 +283,6 @@ Eigen::Matrix3Xd read_matrix(const io::InputFile& in, const std::string& name, E
 
 void write_checkpoint(const std::string& path, const io::OutputFile& traj, const Simulation& sim,
                       const io::Provenance& prov) {
-  h5::flush(traj.root());
   io::OutputFile ck(path, prov);
   for (const char* g : {"particles", "observables", "scattered", "connectivity"})
     if (h5::exists(traj.root(), g)) h5::copy(traj.root(), g, ck.root(), g);
@@ -335,6 +334,9 @@ constexpr double kLongSteps = 1e8;  // hours of the standard scene on one core
 // costs that checkpoint, never the run. Throws InputError when no checkpoint was written.
 void write_checkpoint_apart(const std::string& path, const io::OutputFile& traj, const Simulation& sim,
                             const io::Provenance& prov) {
+  // The trajectory's pending writes go out here, in this process: the child only reads the file
+  // (space it allocated would be unknown to this process's HDF5).
+  h5::flush(traj.root());
   int pipe_fds[2];
   if (::pipe(pipe_fds) != 0) fail("{}: cannot write the checkpoint: {}", path, std::strerror(errno));
   std::fflush(nullptr);
