@@ -356,6 +356,8 @@ def main():
     ap.add_argument("--timeout", type=float, default=60)
     ap.add_argument("--only", type=int, default=None)
     args = ap.parse_args()
+    if args.only is None and args.mutants < 1:  # a fuzz run of nothing must not pass
+        ap.error(f"--mutants {args.mutants}: give at least 1")
     args.bin = os.path.abspath(args.bin)
     work = os.path.abspath(args.work)
     shutil.rmtree(work, ignore_errors=True)

@@ -92,6 +92,9 @@ def main():
     work = pathlib.Path(args.work)
     work.mkdir(parents=True, exist_ok=True)
     manifest = tomllib.loads((golden / "golden.toml").read_text())
+    if not manifest:  # a check of nothing must not pass
+        print(f"golden: {golden / 'golden.toml'} lists no golden file; 0 passed, 1 failed")
+        return 1
     failed = passed = 0
     for name, entry in manifest.items():
         out = work / entry["file"]
