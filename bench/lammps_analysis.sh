@@ -51,12 +51,8 @@ PY=/usr/bin/python3
 DT=0.002
 command -v /usr/bin/time >/dev/null || die "needs /usr/bin/time (apt-get install time)"
 
-if ! command -v "$LMP" >/dev/null; then
-  [ "$(id -u)" = 0 ] || die "'$LMP' not found and not root: install Debian's lammps (apt-get install lammps)"
-  echo "installing LAMMPS (apt-get install lammps)"
-  DEBIAN_FRONTEND=noninteractive apt-get install -y -qq lammps >/dev/null || die "apt-get install lammps failed"
-  LMP=lmp
-fi
+source "$here/lammps/need_lammps.sh"
+need_lammps
 $PY -c "import h5py, numpy, matplotlib" 2>/dev/null || die "$PY needs h5py, numpy and matplotlib (apt-get install python3-h5py python3-matplotlib)"
 
 cd "$WORK"

@@ -42,13 +42,8 @@ pin1=(); [ -n "$PIN1" ] && pin1=(taskset -c "$PIN1")
 command -v /usr/bin/time >/dev/null || die "needs /usr/bin/time (apt-get install time)"
 
 # --- LAMMPS, installed if missing --------------------------------------------------------------------
-if ! command -v "$LMP" >/dev/null; then
-  [ "$(id -u)" = 0 ] || die "'$LMP' not found and not root: install Debian's lammps (apt-get install lammps)"
-  echo "installing LAMMPS (apt-get install lammps)"
-  DEBIAN_FRONTEND=noninteractive apt-get install -y -qq lammps >/dev/null || die "apt-get install lammps failed"
-  LMP=lmp
-  command -v "$LMP" >/dev/null || die "lammps installed but no 'lmp' on PATH"
-fi
+source "$here/lammps/need_lammps.sh"
+need_lammps
 mpi=""
 lmp_help=$("$LMP" -h 2>/dev/null || true)  # (not piped into grep -q: pipefail would see lmp's SIGPIPE)
 if grep -q "MPI v" <<<"$lmp_help"; then
