@@ -8,7 +8,6 @@
 
 #include "cli/cli.hpp"
 #include "io/atomic.hpp"
-#include "io/tsv.hpp"
 #include "theory/fitkin.hpp"
 #include "theory/kinetic.hpp"
 
@@ -104,16 +103,16 @@ int main(int argc, char** argv) {
   auto run = [&](const gj::io::Provenance& prov) {
     if (c_theory->parsed()) std::cout << gj::theory::theory_table(theory);
     if (c_ebar->parsed()) std::cout << gj::theory::ebar_text(ebar);
-    // Each subcommand with -o writes FILE.h5, FILE.tsv and one more TSV beside them.
-    const auto check = [](const std::vector<std::string>& inputs, const std::string& out, const char* second) {
-      gj::io::check_paths(gj::io::named("input", inputs), {{"-o", out},
-                                                           {"the TSV beside -o", gj::io::tsv_beside(out)},
-                                                           {"the TSV beside -o", gj::io::tsv_beside(out, second)}});
+    // Each subcommand with -o writes FILE.h5 and two TSVs beside it.
+    const auto check = [](const std::vector<std::string>& inputs, const std::string& out, bool is_psi0) {
+      std::vector<gj::io::NamedPath> outs{{"-o", out}};
+      for (const auto& t : gj::theory::tsvs_beside(out, is_psi0)) outs.push_back({"the TSV beside -o", t});
+      gj::io::check_paths(gj::io::named("input", inputs), outs);
     };
-    if (c_psi0->parsed()) check(psi0.inputs, out_psi0, ".curve");
-    if (c_eos->parsed()) check(eos.inputs, out_eos, ".theory");
-    if (c_visc->parsed()) check(visc.inputs, out_visc, ".theory");
-    if (c_yield->parsed()) check(yield.inputs, out_yield, ".theory");
+    if (c_psi0->parsed()) check(psi0.inputs, out_psi0, true);
+    if (c_eos->parsed()) check(eos.inputs, out_eos, false);
+    if (c_visc->parsed()) check(visc.inputs, out_visc, false);
+    if (c_yield->parsed()) check(yield.inputs, out_yield, false);
     if (c_psi0->parsed()) gj::theory::run_fit_psi0(psi0, out_psi0, prov);
     if (c_eos->parsed()) gj::theory::run_eos(eos, out_eos, prov);
     if (c_visc->parsed()) gj::theory::run_viscosity(visc, out_visc, prov);

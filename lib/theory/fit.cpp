@@ -2,10 +2,13 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numeric>
+#include <stdexcept>
 
 #include <Eigen/Dense>
 
 #include "core/error.hpp"
+#include "core/random.hpp"
 
 namespace gj::theory {
 
@@ -132,6 +135,48 @@ FitResult fit_psi0(const std::vector<double>& X, const std::vector<double>& psi0
   FitResult r = levenberg_marquardt(m, X, psi0, sem, p0);
   canonical_psi0(r);
   return r;
+}
+
+Psi0Bootstrap bootstrap_psi0(const std::vector<double>& X, const std::vector<double>& psi0,
+                             const std::vector<double>& sem, const std::vector<std::vector<double>>& per_seed,
+                             int draws, std::uint64_t seed) {
+  if (per_seed.size() != psi0.size()) throw std::logic_error("bootstrap_psi0: one per-seed list per point");
+  for (const auto& v : per_seed)
+    if (v.size() < 2) throw std::logic_error("bootstrap_psi0: a point with fewer than 2 seeds");
+  Rng rng(derive_seed(seed, "fitkin psi0 bootstrap"));
+  std::vector<double> mean(per_seed.size());
+  for (std::size_t i = 0; i < per_seed.size(); ++i)
+    mean[i] = std::accumulate(per_seed[i].begin(), per_seed[i].end(), 0.0) / static_cast<double>(per_seed[i].size());
+  Psi0Bootstrap out;
+  std::vector<std::vector<double>> p(3);
+  std::vector<double> y(psi0.size());
+  for (int b = 0; b < draws; ++b) {
+    for (std::size_t i = 0; i < per_seed.size(); ++i) {
+      const auto& v = per_seed[i];
+      double s = 0;
+      for (std::size_t k = 0; k < v.size(); ++k) s += v[rng.below(v.size())];
+      y[i] = psi0[i] + s / static_cast<double>(v.size()) - mean[i];
+    }
+    try {
+      const FitResult d = fit_psi0(X, y, sem);
+      for (std::size_t k = 0; k < 3; ++k) p[k].push_back(d.p(static_cast<Eigen::Index>(k)));
+    } catch (const InputError&) {
+      ++out.failed;
+    }
+  }
+  for (std::size_t k = 0; k < 3 && p[0].size() >= 2; ++k) {
+    auto& v = p[k];
+    const double m = std::accumulate(v.begin(), v.end(), 0.0) / static_cast<double>(v.size());
+    double ss = 0;
+    for (double x : v) ss += (x - m) * (x - m);
+    const auto e = static_cast<Eigen::Index>(k);
+    out.err(e) = std::sqrt(ss / static_cast<double>(v.size() - 1));
+    std::sort(v.begin(), v.end());
+    const auto at = [&](double q) { return v[static_cast<std::size_t>(q * static_cast<double>(v.size() - 1) + 0.5)]; };
+    out.lo(e) = at(0.16);
+    out.hi(e) = at(0.84);
+  }
+  return out;
 }
 
 void canonical_psi0(FitResult& r) {

@@ -1,7 +1,9 @@
 #pragma once
 // Weighted nonlinear least squares (Levenberg-Marquardt) and the scattering-angle interpolation
 // psi0(X) of docs/MODEL.md ("Kinetic theory to compare with (fitkin)", last item).
+#include <cstdint>
 #include <functional>
+#include <limits>
 #include <vector>
 
 #include <Eigen/Core>
@@ -53,5 +55,19 @@ void canonical_psi0(FitResult& r);
 // C0 = max psi0, C2 = 0, C1 = psi0 / X at the smallest X. The result is canonical_psi0's branch.
 FitResult fit_psi0(const std::vector<double>& X, const std::vector<double>& psi0,
                    const std::vector<double>& sem);
+
+// A bootstrap over seeds of fit_psi0: each of `draws` draws shifts every point i by the mean of
+// its per-seed values per_seed[i] resampled with replacement, less their plain mean, and fits
+// again with the same sems. err is the draws' standard deviation of (C0, C1, C2), lo and hi their
+// 16 % and 84 % quantiles; `failed` counts draws whose fit did not converge. Seeded: the same
+// inputs give the same result. Every point needs at least 2 seeds.
+struct Psi0Bootstrap {
+  Eigen::Vector3d err = Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
+  Eigen::Vector3d lo = err, hi = err;
+  std::int64_t failed = 0;
+};
+Psi0Bootstrap bootstrap_psi0(const std::vector<double>& X, const std::vector<double>& psi0,
+                             const std::vector<double>& sem, const std::vector<std::vector<double>>& per_seed,
+                             int draws, std::uint64_t seed);
 
 }  // namespace gj::theory

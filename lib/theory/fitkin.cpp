@@ -5,12 +5,10 @@
 #include <filesystem>
 #include <limits>
 #include <map>
-#include <numeric>
 #include <optional>
 #include <set>
 
 #include "core/error.hpp"
-#include "core/random.hpp"
 #include "io/tsv.hpp"
 #include "theory/fit.hpp"
 #include "theory/kinetic.hpp"
@@ -166,8 +164,9 @@ void finish(io::OutputFile& out, const std::string& group, const Table& t,
   const Table curves = theory_curves(distinct_e(meshes));
   h5::Handle gc = h5::create_group(g, "theory");
   curves.write(gc);
-  io::TsvFile tsv(io::tsv_beside(output), t.names, t.cells());
-  io::TsvFile tsv_theory(io::tsv_beside(output, ".theory"), curves.names, curves.cells());
+  const auto tsvs = tsvs_beside(output, false);
+  io::TsvFile tsv(tsvs[0], t.names, t.cells());
+  io::TsvFile tsv_theory(tsvs[1], curves.names, curves.cells());
   out.commit();
   tsv.commit();
   tsv_theory.commit();
@@ -236,6 +235,10 @@ std::string ebar_text(const EbarSpec& spec) {
 
 // --- psi0 --------------------------------------------------------------------------------------
 
+std::vector<std::string> tsvs_beside(const std::string& output, bool psi0) {
+  return {io::tsv_beside(output), io::tsv_beside(output, psi0 ? ".curve" : ".theory")};
+}
+
 void Psi0FitSpec::validate() const {
   check_inputs(inputs, "scatter");
   if (points < 2 || points > 1000000) fail("--points {} is out of range [2, 1000000]", points);
@@ -273,46 +276,12 @@ void run_fit_psi0(const Psi0FitSpec& spec, const std::string& output, const io::
          fit_points_needed(kPsi0Constants, false), X.size(), distinct);
   const FitResult r = fit_psi0(X, psi0, sem);
 
-  // The bootstrap over seeds: each draw shifts every point by the mean of its per-seed values
-  // resampled with replacement, less their plain mean, and fits again with the same weights.
   const std::size_t seeds_min = per_seed.empty() ? 0 : std::min_element(per_seed.begin(), per_seed.end(),
       [](const auto& a, const auto& b) { return a.size() < b.size(); })->size();
   const bool boot = spec.bootstrap > 0 && seeds_min >= 2;
-  Eigen::Vector3d boot_err = Eigen::Vector3d::Constant(kNaN), boot_lo = boot_err, boot_hi = boot_err;
-  std::int64_t boot_failed = 0;
-  if (boot) {
-    Rng rng(derive_seed(spec.seed, "fitkin psi0 bootstrap"));
-    std::vector<double> mean(per_seed.size());
-    for (std::size_t i = 0; i < per_seed.size(); ++i)
-      mean[i] = std::accumulate(per_seed[i].begin(), per_seed[i].end(), 0.0) / static_cast<double>(per_seed[i].size());
-    std::vector<std::vector<double>> draws(3);
-    std::vector<double> y(psi0.size());
-    for (int b = 0; b < spec.bootstrap; ++b) {
-      for (std::size_t i = 0; i < per_seed.size(); ++i) {
-        const auto& v = per_seed[i];
-        double s = 0;
-        for (std::size_t k = 0; k < v.size(); ++k) s += v[rng.below(v.size())];
-        y[i] = psi0[i] + s / static_cast<double>(v.size()) - mean[i];
-      }
-      try {
-        const FitResult d = fit_psi0(X, y, sem);
-        for (int k = 0; k < 3; ++k) draws[static_cast<std::size_t>(k)].push_back(d.p(k));
-      } catch (const InputError&) {
-        ++boot_failed;
-      }
-    }
-    for (int k = 0; k < 3 && draws[0].size() >= 2; ++k) {
-      auto& v = draws[static_cast<std::size_t>(k)];
-      const double m = std::accumulate(v.begin(), v.end(), 0.0) / static_cast<double>(v.size());
-      double ss = 0;
-      for (double x : v) ss += (x - m) * (x - m);
-      boot_err(k) = std::sqrt(ss / static_cast<double>(v.size() - 1));
-      std::sort(v.begin(), v.end());
-      const auto at = [&](double q) { return v[static_cast<std::size_t>(q * static_cast<double>(v.size() - 1) + 0.5)]; };
-      boot_lo(k) = at(0.16);
-      boot_hi(k) = at(0.84);
-    }
-  }
+  const Psi0Bootstrap bs = boot ? bootstrap_psi0(X, psi0, sem, per_seed, spec.bootstrap, spec.seed) : Psi0Bootstrap{};
+  const Eigen::Vector3d &boot_err = bs.err, &boot_lo = bs.lo, &boot_hi = bs.hi;
+  const std::int64_t boot_failed = bs.failed;
 
   io::OutputFile out(output, prov);
   Parameters par;
@@ -377,8 +346,9 @@ void run_fit_psi0(const Psi0FitSpec& spec, const std::string& output, const io::
   consts.col("dof").push_back(r.dof);
   consts.col("weighted").push_back(r.weighted ? 1 : 0);
   consts.col("points").push_back(static_cast<double>(X.size()));
-  io::TsvFile tsv(io::tsv_beside(output), consts.names, consts.cells());
-  io::TsvFile tsv_curve(io::tsv_beside(output, ".curve"), curve.names, curve.cells());
+  const auto tsvs = tsvs_beside(output, true);
+  io::TsvFile tsv(tsvs[0], consts.names, consts.cells());
+  io::TsvFile tsv_curve(tsvs[1], curve.names, curve.cells());
   out.commit();
   tsv.commit();
   tsv_curve.commit();

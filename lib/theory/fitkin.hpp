@@ -57,6 +57,9 @@ struct Psi0FitSpec {
   void validate() const;
 };
 void run_fit_psi0(const Psi0FitSpec& spec, const std::string& output, const io::Provenance& prov);
+// The TSVs written beside OUTPUT: fitkin psi0's FILE.tsv and FILE.curve.tsv, and the
+// FILE.tsv and FILE.theory.tsv of eos, viscosity and yield (`psi0` false).
+std::vector<std::string> tsvs_beside(const std::string& output, bool psi0);
 
 // fitkin eos | viscosity | yield: meshstats outputs against the theory.
 struct MeshSpec {
