@@ -8,8 +8,8 @@
 
 namespace {
 // The options a resumed run accepts: where it writes, how far it goes, how it reports.
-const std::set<std::string> kResumable = {"--resume", "--t-end", "--checkpoint", "--checkpoint-dt", "-o",
-                                          "--output", "--progress", "--threads", "--config", "--help", "--version"};
+const std::set<std::string> kResumable = {"--resume", "--t-end",    "--checkpoint", "--checkpoint-dt",
+                                          "--output", "--progress", "--threads",    "--config"};
 }  // namespace
 
 int main(int argc, char** argv) {

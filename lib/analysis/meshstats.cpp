@@ -655,13 +655,6 @@ MeshStats compute_meshstats(const MeshStatsSpec& spec, const std::vector<Traject
 
 namespace {
 
-std::string tsv_path_for(const std::string& output) {
-  std::filesystem::path p(output);
-  if (p.extension() == ".h5" || p.extension() == ".hdf5") p.replace_extension(".tsv");
-  else p += ".tsv";
-  return p.string();
-}
-
 std::string num(double x) {
   if (std::isnan(x)) return "nan";
   return fmt::format("{:.10g}", x);
@@ -837,7 +830,7 @@ void run_meshstats(const MeshStatsSpec& spec, const std::string& output, const i
           "{:.4g} (second half), +- {:.2g}\n",
           prov.tool, pl.what, pl.first, pl.second, pl.se);
 
-  const std::string tsv = spec.tsv.value_or(tsv_path_for(output));
+  const std::string tsv = spec.tsv.value_or(io::tsv_beside(output));
   io::OutputFile out(output, prov);
   out.copy_parameters_from(inputs.front().file());
   Parameters p;

@@ -384,7 +384,7 @@ void write_checkpoint_apart(const std::string& path, const io::OutputFile& traj,
   // A crash inside HDF5 says nothing; the folder's free space against the trajectory's size (the
   // checkpoint holds a copy of it) usually tells why.
   namespace fs = std::filesystem;
-  const fs::path dir = fs::path(path).has_parent_path() ? fs::path(path).parent_path() : fs::path(".");
+  const fs::path dir = io::folder_of(path);
   std::error_code ec, ec_size;
   const auto space = fs::space(dir, ec);
   const auto needed = fs::file_size(traj.temp_path(), ec_size);

@@ -18,7 +18,7 @@ std::string temporary_beside(const std::string& final_path) {
   namespace fs = std::filesystem;
   if (final_path.empty()) fail("no output file given (use -o FILE)");
   const fs::path p(final_path);
-  const fs::path dir = p.has_parent_path() ? p.parent_path() : fs::path(".");
+  const fs::path dir = folder_of(final_path);
   std::error_code ec;
   if (!fs::is_directory(dir, ec)) fail("{}: folder '{}' does not exist", final_path, dir.string());
   if (fs::is_directory(p, ec)) fail("{}: is a folder, not a file", final_path);
@@ -38,6 +38,11 @@ std::string temporary_beside(const std::string& final_path) {
     }
   }
   return temporary_name(final_path, ::getpid());
+}
+
+std::string folder_of(const std::string& path) {
+  const std::filesystem::path p(path);
+  return p.has_parent_path() ? p.parent_path().string() : std::string(".");
 }
 
 std::string final_name(const std::string& path) {
@@ -79,7 +84,7 @@ bool identify(const std::string& path, Identity& id) {
     return true;
   }
   const fs::path p(path);
-  const fs::path dir = p.has_parent_path() ? p.parent_path() : fs::path(".");
+  const fs::path dir = folder_of(path);
   if (::stat(dir.c_str(), &st) != 0) return false;
   id = {false, st.st_dev, st.st_ino, p.filename().string()};
   return true;
@@ -105,7 +110,7 @@ void check_paths(const std::vector<NamedPath>& inputs, const std::vector<NamedPa
   for (const auto& out : outputs) {
     if (out.path.empty()) continue;
     const fs::path p(out.path);
-    const fs::path dir = p.has_parent_path() ? p.parent_path() : fs::path(".");
+    const fs::path dir = folder_of(out.path);
     std::error_code ec;
     if (!fs::is_directory(dir, ec)) fail("{}: folder '{}' does not exist", said(out), dir.string());
     if (fs::is_directory(p, ec)) fail("{}: is a folder, not a file", said(out));

@@ -14,6 +14,8 @@ namespace gj::io {
 // same final name left by writers that no longer run (killed with SIGKILL, or by the machine
 // going down) are removed: ".NAME.tmp.PID" whose PID is not a live process on this machine.
 std::string temporary_beside(const std::string& final_path);
+// The folder a file of that path lies in ("." for a bare name).
+std::string folder_of(const std::string& path);
 // The temporary name that process `pid` writes `final_path` under.
 std::string temporary_name(const std::string& final_path, long pid);
 // The final name of a temporary this process writes (for messages: a user knows the name they
