@@ -185,7 +185,7 @@ TEST_CASE("a randomly oriented lattice stays fcc inside the cross-section, at th
     sum2 += n * n;
   }
   const double mean = sum / seeds, sd = std::sqrt((sum2 - seeds * mean * mean) / (seeds - 1));
-  CHECK(std::abs(mean - nominal) < 4 * sd / std::sqrt(double(seeds)) + 5);  // unbiased within 4 s.e.
+  CHECK(std::abs(mean - nominal) < 4 * sd / std::sqrt(double(seeds)));  // unbiased within 4 s.e.
   s.random_orientation = false;
   const auto aligned = static_cast<double>(build_jet(s).grains.position.cols());
   CHECK(aligned > 1.1 * nominal);          // the aligned lattice's excess ...
