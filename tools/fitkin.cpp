@@ -74,6 +74,11 @@ int main(int argc, char** argv) {
                        "weights 1/sem^2 from seeds (psi0_sem: the spread over seeds) or grains "
                        "(psi0_sem_grains: the per-grain standard error; steadier with few seeds)")
         ->check(CLI::IsMember({"seeds", "grains"}))->capture_default_str();
+    c_psi0->add_option("--x", psi0.x,
+                       "the abscissa: nominal (/scatter/X = D_tar/D_jet, wallgen's --diameter) or "
+                       "built (/scatter/X_built, from the wall particles placed: at small D_tar "
+                       "the lattice decides the target's size)")
+        ->check(CLI::IsMember({"nominal", "built"}))->capture_default_str();
     c_psi0->add_option("--bootstrap", psi0.bootstrap,
                        "draws of a bootstrap over seeds for the constants' errors (each point's "
                        "per-seed psi0 resampled, the fit repeated; 0: none)")

@@ -62,6 +62,11 @@ int main(int argc, char** argv) {
                    "psi0 of the selection: mean = atan2(<v_r>, <-v_z>), peak = argmax dN/dpsi, "
                    "peak_omega = argmax dN/dOmega, median = median of psi")
         ->check(CLI::IsMember(gj::analysis::kScatterEstimators))->capture_default_str();
+    app.add_option("--direction", spec.direction,
+                   "each grain's direction: velocity (as it left the zone) or position (the unit "
+                   "vector from the target's centre to where it left the zone: the far-field "
+                   "direction, nearer the velocity's the larger demrun's --margin-r)")
+        ->check(CLI::IsMember({"velocity", "position"}))->capture_default_str();
     gj::cli::add_output(app, output);
   };
   auto run = [&](const gj::io::Provenance& prov) {

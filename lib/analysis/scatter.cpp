@@ -369,6 +369,8 @@ void ScatterSpec::validate() const {
     fail("--min-psi {:g} is out of range: must be in [0, pi)", choice.min_psi);
   if (tmin && tmax && !(*tmin < *tmax))
     fail("--tmin {:g} --tmax {:g} is an empty window (need tmin < tmax)", *tmin, *tmax);
+  if (direction != "velocity" && direction != "position")
+    fail("--direction {} is not one of: velocity, position", direction);
   std::set<std::string> seen;
   for (const auto& f : inputs) {
     std::error_code ec;
@@ -466,6 +468,17 @@ SceneGeometry scene_geometry(const io::InputFile& in) {
   if (!(g.D_jet > 0) || !(g.D_tar > 0))
     fail("{}: jet diameter {:g} and target diameter {:g} must be > 0", in.path(), g.D_jet, g.D_tar);
   g.X = g.D_tar / g.D_jet;
+  g.D_tar_built = g.X_built = NAN;
+  if (in.has("particles/wall/anchor")) {
+    const auto dims = in.dims("particles/wall/anchor");
+    if (dims.size() == 2 && dims[1] == 3 && dims[0] > 0) {
+      const auto a = in.reals("particles/wall/anchor", {dims[0], 3});
+      double outer = 0;
+      for (std::size_t k = 0; k < dims[0]; ++k) outer = std::max(outer, std::hypot(a[3 * k], a[3 * k + 1]));
+      g.D_tar_built = 2 * (outer + 0.5);  // wall particles have diameter d
+      g.X_built = g.D_tar_built / g.D_jet;
+    }
+  }
   if (jet.has("eccentricity")) {
     g.eps = jet.real("eccentricity", wj);
   } else if (jet.has("aspect")) {
@@ -514,6 +527,14 @@ ScatterSample read_scattered(const io::InputFile& in, const ScatterSpec& spec) {
     if (s.velocity.col(j).squaredNorm() == 0)
       fail("{}: /scattered/velocity of grain {} is zero (a scattered grain must move)", in.path(),
            id[keep[static_cast<std::size_t>(j)]]);
+  if (spec.direction == "position")
+    for (Eigen::Index j = 0; j < s.position.cols(); ++j) {
+      const double norm = s.position.col(j).norm();
+      if (!(norm > 0))
+        fail("{}: /scattered/position of grain {} is the target's centre (--direction position "
+             "needs a direction)", in.path(), id[keep[static_cast<std::size_t>(j)]]);
+      s.velocity.col(j) = s.position.col(j) / norm;
+    }
   return s;
 }
 
@@ -571,6 +592,7 @@ void run_scatter(const ScatterSpec& spec, const std::string& output, const io::P
   par.set("select", spec.choice.select);
   par.set("min_psi", spec.choice.min_psi);
   par.set("estimator", spec.choice.estimator);
+  par.set("direction", spec.direction);
   unfinished.record(par);
   par.set("v_n_normalisation", "v_n = <cos n phi> (v_0 = 1); dN/dphi = (N/2pi)(1 + 2 sum v_n cos n phi)");
   par.set("phi_convention", "azimuth of the velocity, atan2(v_x, v_y), from the y axis");
@@ -605,6 +627,10 @@ void run_scatter(const ScatterSpec& spec, const std::string& output, const io::P
   put(g, "D_tar", geo.D_tar);
   put(g, "D_jet", geo.D_jet);
   put(g, "eps", geo.eps);
+  put(g, "X_built", geo.X_built);
+  put(g, "D_tar_built", geo.D_tar_built);
+  h5::write_attr(g, "X_built", std::string("D_tar_built / D_jet; D_tar_built = 2 (largest anchor distance "
+                                           "from the axis + d/2), the target that was built"));
   h5::write_attr(g, "v_n_normalisation", std::string("<cos n phi>"));
   h5::write_attr(g, "psi0", r.chosen == "psi0_mean_all"
                                 ? std::string("atan2(<v_r>, <-v_z>) pooled over all grains of all seeds")
@@ -656,6 +682,8 @@ void run_scatter(const ScatterSpec& spec, const std::string& output, const io::P
     row.push_back(io::cell(r.v_n[static_cast<std::size_t>(k)]));
     row.push_back(io::cell(r.v_n_sem[static_cast<std::size_t>(k)]));
   }
+  head.push_back("X_built");
+  row.push_back(io::cell(geo.X_built));
   io::TsvFile tsv(io::tsv_beside(output), head, {row});
   out.commit();
   tsv.commit();

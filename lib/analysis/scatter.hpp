@@ -135,6 +135,10 @@ struct ScatterSpec {
   std::optional<double> tmin, tmax; // window on the scattering time (inclusive)
   int bins = 36;
   ScatterChoice choice;
+  // What each grain's direction is taken from: "velocity" (its velocity as it left the zone,
+  // docs/MODEL.md) or "position" (the unit vector from the target's centre, the origin, to where
+  // it left the zone: the far-field direction, which it approaches as the zone grows).
+  std::string direction = "velocity";
   void validate() const;
 };
 
@@ -144,6 +148,10 @@ struct SceneGeometry {
   double D_tar = 0;  // wallgen diameter
   double X = 0;      // D_tar / D_jet
   double eps = 0;    // eccentricity (l^2 - 1)/(l^2 + 1) of the cross-section
+  // The target that was built: twice the largest distance of a wall particle's edge from the
+  // axis (its anchors, + d/2), and that over D_jet; NaN without wall particles. At small D_tar
+  // the lattice decides it, and it differs from D_tar.
+  double D_tar_built = 0, X_built = 0;
 };
 SceneGeometry scene_geometry(const io::InputFile& in);
 

@@ -46,7 +46,8 @@ const std::vector<KeyRule>& rules_of(const std::string& tool) {
       {"wallgen",
        {{R::derived, "radius", ""}, {R::derived, "count", ""}, {R::derived, "links", ""},
         {R::derived, "z_centres", ""}, {R::derived, "particle_diameter", ""},
-        {R::derived, "particle_mass", ""}, {R::derived, "lattice", ""}}},
+        {R::derived, "particle_mass", ""}, {R::derived, "lattice", ""},
+        {R::derived, "outer_radius", ""}, {R::derived, "outer_diameter", ""}}},
       {"demrun",
        {{R::beside, "e", "eta_n"},  // the record's e is the restitution of its eta_n
         {R::infinite, "zone_radius", ""}, {R::infinite, "z_min", ""},  // no wall, no zone

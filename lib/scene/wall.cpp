@@ -21,19 +21,25 @@ void WallSpec::validate() const {
   check(spacing >= 0.5 && spacing <= 2, "--spacing", spacing, "must be in [0.5, 2] d");
   check(jitter >= 0 && jitter <= 0.25 * spacing, "--jitter", jitter,
         "must be in [0, spacing/4]");
+  if (centre != "site" && centre != "hollow")
+    fail("--centre '{}' is not site or hollow", centre);
 }
 
 Wall build_wall(const WallSpec& spec) {
   spec.validate();
   const double r = spec.diameter / 2;
   const double s = spec.spacing;
-  const int jmax = static_cast<int>(std::ceil(r / (s * kSqrt3Half))) + 1;
-  const int imax = static_cast<int>(std::ceil(r / s)) + jmax + 1;
+  // hollow: the lattice shifted so the centroid of the triangle (0, 0), (s, 0), (s/2, s sqrt3/2)
+  // lies on the axis.
+  const bool hollow = spec.centre == "hollow";
+  const double ox = hollow ? -0.5 * s : 0.0, oy = hollow ? -s * kSqrt3Half / 3 : 0.0;
+  const int jmax = static_cast<int>(std::ceil(r / (s * kSqrt3Half))) + 2;
+  const int imax = static_cast<int>(std::ceil(r / s)) + jmax + 2;
   std::map<std::pair<int, int>, std::int64_t> index;
   std::vector<Eigen::Vector3d> pos;
   for (int j = -jmax; j <= jmax; ++j)
     for (int i = -imax; i <= imax; ++i) {
-      const double x = s * (i + 0.5 * j), y = s * kSqrt3Half * j;
+      const double x = s * (i + 0.5 * j) + ox, y = s * kSqrt3Half * j + oy;
       if (x * x + y * y <= r * r * (1 + kEdgeTol)) {
         index[{i, j}] = static_cast<std::int64_t>(pos.size());
         pos.emplace_back(x, y, -0.5);
@@ -66,12 +72,19 @@ Wall build_wall(const WallSpec& spec) {
     wall.rest_length.push_back(
         (wall.particles.position.col(a) - wall.particles.position.col(b)).norm());
 
+  double outer = 0;
+  for (Eigen::Index k = 0; k < n; ++k) outer = std::max(outer, wall.particles.position.col(k).head<2>().norm());
+  outer += 0.5;  // particle radius
+
   Parameters& p = wall.params;
   p.set("diameter", spec.diameter);
   p.set("radius", r);
   p.set("spacing", spec.spacing);
   p.set("jitter", spec.jitter);
+  p.set("centre", spec.centre);
   p.set("seed", static_cast<std::int64_t>(spec.seed));
+  p.set("outer_radius", outer);
+  p.set("outer_diameter", 2 * outer);
   p.set("count", static_cast<std::int64_t>(n));
   p.set("links", static_cast<std::int64_t>(wall.links.size()));
   p.set("z_centres", -0.5);

@@ -1,6 +1,7 @@
 #pragma once
 // The target (docs/MODEL.md, Scene): one layer of wall particles (diameter d, mass m) on a triangular
-// lattice of spacing s, centres inside a disc of diameter D_tar at z = -d/2. Each particle is
+// lattice of spacing s, centres inside a disc of diameter D_tar at z = -d/2, the disc centred on a
+// lattice site or on a hollow. Each particle is
 // tethered to its anchor (its initial position) and linked to its lattice neighbours; the rest
 // length of a link is the initial distance. Optional seeded jitter roughens the target.
 //
@@ -25,6 +26,10 @@ struct WallSpec {
   double spacing = 1.0;    // lattice spacing, in d
   double jitter = 0.0;     // each coordinate displaced uniformly in [-jitter, jitter], in d
   std::uint64_t seed = 1;
+  // Where the disc's centre sits on the lattice: "site" (a particle on the axis) or "hollow"
+  // (the centroid of a lattice triangle, three particles around the axis). Small targets differ:
+  // at spacing d a site-centred disc holds 7 particles for every D_tar in [2, 2 sqrt 3) d.
+  std::string centre = "site";
   void validate() const;
 };
 

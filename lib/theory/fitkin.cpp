@@ -244,6 +244,7 @@ void Psi0FitSpec::validate() const {
   if (points < 2 || points > 1000000) fail("--points {} is out of range [2, 1000000]", points);
   if (sem != "seeds" && sem != "grains") fail("--sem '{}' is unknown (choose seeds or grains)", sem);
   if (bootstrap < 0 || bootstrap > 1000000) fail("--bootstrap {} is out of range [0, 1000000]", bootstrap);
+  if (x != "nominal" && x != "built") fail("--x '{}' is unknown (choose nominal or built)", x);
 }
 
 void run_fit_psi0(const Psi0FitSpec& spec, const std::string& output, const io::Provenance& prov) {
@@ -257,10 +258,14 @@ void run_fit_psi0(const Psi0FitSpec& spec, const std::string& output, const io::
     files.emplace_back(p);
     const auto& in = files.back();
     if (!in.has("scatter")) fail("{}: not a scatter output (no /scatter group)", in.path());
-    X.push_back(in.real("scatter/X"));
+    const std::string x_name = spec.x == "built" ? "scatter/X_built" : "scatter/X";
+    if (!in.has(x_name))
+      fail("{}: no /{} (a scatter output of an earlier version; --x built needs scatter to be rerun)",
+           in.path(), x_name);
+    X.push_back(in.real(x_name));
     psi0.push_back(in.real("scatter/psi0"));
     sem.push_back(in.real("scatter/" + sem_name));
-    if (!(X.back() > 0)) fail("{}: /scatter/X = {:g} must be > 0", in.path(), X.back());
+    if (!(X.back() > 0)) fail("{}: /{} = {:g} must be > 0", in.path(), x_name, X.back());
     if (sem.back() < 0) fail("{}: /scatter/{} = {:g} is negative", in.path(), sem_name, sem.back());
     if (spec.bootstrap > 0)  // (absent from synthetic files: then no bootstrap)
       per_seed.push_back(in.has("scatter/psi0_seed") ? in.reals("scatter/psi0_seed", {0}) : std::vector<double>{});
@@ -291,6 +296,7 @@ void run_fit_psi0(const Psi0FitSpec& spec, const std::string& output, const io::
   par.set("branch", "C1 >= 0 and C0 >= C2 (the model depends on C1^2 and (C0 - C2)^2 only)");
   par.set("points", std::int64_t{spec.points});
   par.set("sem", spec.sem);
+  par.set("x", spec.x);
   par.set("bootstrap", std::int64_t{spec.bootstrap});
   par.set("seed", static_cast<std::int64_t>(spec.seed));
   par.set("bootstrap_method", boot ? "each point's per-seed psi0 resampled with replacement, the fit repeated"

@@ -54,6 +54,9 @@ struct Psi0FitSpec {
   // parameter errors that hold with few seeds. 0: none.
   int bootstrap = 1000;
   std::uint64_t seed = 1;  // of the bootstrap's draws
+  // The abscissa: "nominal" (/scatter/X = D_tar/D_jet, wallgen's --diameter) or "built"
+  // (/scatter/X_built, the extent of the wall particles that were placed).
+  std::string x = "nominal";
   void validate() const;
 };
 void run_fit_psi0(const Psi0FitSpec& spec, const std::string& output, const io::Provenance& prov);
