@@ -584,3 +584,146 @@ TEST_CASE("the scatter binary takes --select --min-psi --estimator", "[scatter][
     CHECK(!std::getline(in, rest));
   }
 }
+
+namespace {
+// One seed of grains given by their velocities, at positions of random azimuth and radius
+// (the radial direction is the position's, not the velocity's).
+struct Drawn {
+  ScatterSample smp;
+  std::vector<double> ur, uz, psi;  // u_r = v . x_perp/|x_perp|, u_z = -v_z, psi from the definition
+};
+Drawn thrown(gj::Rng& rng, int n, double f_through, double psi_c, double spread) {
+  Drawn d;
+  d.smp.position.resize(3, n);
+  d.smp.velocity.resize(3, n);
+  for (int i = 0; i < n; ++i) {
+    const bool through = rng.uniform() < f_through;
+    const double psi = through ? 0.0 : psi_c + spread * (rng.uniform() - 0.5);
+    const double phi = -kPi + 2 * kPi * rng.uniform(), speed = 0.5 + rng.uniform();
+    // Position azimuth near the velocity's, as for grains leaving the target outwards.
+    const double az = phi + 0.3 * (rng.uniform() - 0.5), R = 5 + 3 * rng.uniform();
+    const double vx = speed * std::sin(psi) * std::sin(phi), vy = speed * std::sin(psi) * std::cos(phi);
+    const double vz = -speed * std::cos(psi);  // psi > pi/2: v_z > 0, moving back up the jet
+    d.smp.position.col(i) << R * std::sin(az), R * std::cos(az), 0.5 * rng.uniform();
+    d.smp.velocity.col(i) << vx, vy, vz;
+    d.ur.push_back((vx * std::sin(az) + vy * std::cos(az)));
+    d.uz.push_back(-vz);
+    d.psi.push_back(std::acos(-vz / std::sqrt(vx * vx + vy * vy + vz * vz)));
+  }
+  return d;
+}
+double mean_of(const std::vector<double>& x) {
+  double s = 0;
+  for (double v : x) s += v;
+  return s / static_cast<double>(x.size());
+}
+// The direction of the mean momentum written out: the quadrant of (<u_z>, <u_r>) decides, so
+// <u_z> < 0 (more momentum back up than down) gives an angle above pi/2.
+double direction(const std::vector<double>& ur, const std::vector<double>& uz) {
+  const double r = mean_of(ur), z = mean_of(uz);
+  REQUIRE(r > 0);
+  const double a = std::acos(z / std::hypot(r, z));  // in [0, pi], from the u_z axis towards u_r
+  return a;
+}
+double seed_sem(const std::vector<double>& x) {
+  const double m = mean_of(x);
+  double v = 0;
+  for (double y : x) v += (y - m) * (y - m);
+  return std::sqrt(v / static_cast<double>(x.size() - 1) / static_cast<double>(x.size()));
+}
+}  // namespace
+
+TEST_CASE("thrown-back grains per seed and pooled: psi0 from the mean momentum above pi/2",
+          "[scatter][psi0]") {
+  gj::Rng rng(gj::derive_seed(11, "test/scatter/thrown-back"));
+  // Seed 0: a cone at psi = 2.0 (v_z > 0 after the impact); seed 1: 30 % straight through and
+  // 70 % at 2.5, so <-v_z> < 0; seed 2: 60 % through and 40 % at 2.2, so <-v_z> > 0 and
+  // psi0 < pi/2 while every deflected grain is thrown back.
+  std::vector<Drawn> d = {thrown(rng, 400, 0.0, 2.0, 0.2), thrown(rng, 500, 0.3, 2.5, 0.2),
+                          thrown(rng, 300, 0.6, 2.2, 0.1)};
+  std::vector<ScatterSample> smp;
+  std::vector<double> all_r, all_z, want_seed, defl_r, defl_z, want_defl_seed;
+  for (const auto& s : d) {
+    smp.push_back(s.smp);
+    all_r.insert(all_r.end(), s.ur.begin(), s.ur.end());
+    all_z.insert(all_z.end(), s.uz.begin(), s.uz.end());
+    want_seed.push_back(direction(s.ur, s.uz));
+    std::vector<double> r, z;
+    for (std::size_t i = 0; i < s.psi.size(); ++i)
+      if (s.psi[i] > kDefaultMinPsi) {
+        r.push_back(s.ur[i]);
+        z.push_back(s.uz[i]);
+      }
+    defl_r.insert(defl_r.end(), r.begin(), r.end());
+    defl_z.insert(defl_z.end(), z.begin(), z.end());
+    want_defl_seed.push_back(direction(r, z));
+  }
+  REQUIRE(mean_of(d[0].uz) < 0);
+  REQUIRE(mean_of(d[1].uz) < 0);
+  REQUIRE(mean_of(d[2].uz) > 0);
+  const double want = direction(all_r, all_z);
+  CHECK(want_seed[0] > kPi / 2);
+  CHECK(want_seed[1] > kPi / 2);
+  CHECK(want_seed[2] < kPi / 2);
+
+  const ScatterResult r = analyse_scatter(smp, 36);
+  REQUIRE(r.psi0_seed.size() == 3);
+  for (std::size_t s = 0; s < 3; ++s) {
+    INFO("seed " << s);
+    CHECK(r.psi0_seed[s] == Approx(want_seed[s]).epsilon(1e-12));
+    CHECK(r.candidate("psi0_mean_all").seed[s] == Approx(want_seed[s]).epsilon(1e-12));
+    CHECK(r.candidate("psi0_mean_deflected").seed[s] == Approx(want_defl_seed[s]).epsilon(1e-12));
+    CHECK(r.psi_mean_seed[s] == Approx(mean_of(d[s].psi)).epsilon(1e-12));
+  }
+  CHECK(r.psi0 == Approx(want).epsilon(1e-12));
+  CHECK(r.psi0_sem == Approx(seed_sem(want_seed)).epsilon(1e-9));
+  CHECK(r.candidate("psi0_mean_deflected").value == Approx(direction(defl_r, defl_z)).epsilon(1e-12));
+  CHECK(r.candidate("psi0_mean_deflected").sem == Approx(seed_sem(want_defl_seed)).epsilon(1e-9));
+  // The grain-level error by the delta method, d psi0 = (<u_z> d<u_r> - <u_r> d<u_z>) / q.
+  const auto grain_sem = [](const std::vector<double>& ur, const std::vector<double>& uz) {
+    const double n = static_cast<double>(ur.size()), mr = mean_of(ur), mz = mean_of(uz);
+    double vrr = 0, vzz = 0, vrz = 0;
+    for (std::size_t i = 0; i < ur.size(); ++i) {
+      vrr += (ur[i] - mr) * (ur[i] - mr) / (n - 1);
+      vzz += (uz[i] - mz) * (uz[i] - mz) / (n - 1);
+      vrz += (ur[i] - mr) * (uz[i] - mz) / (n - 1);
+    }
+    const double q = mr * mr + mz * mz, a = mz / q, b = -mr / q;
+    return std::sqrt((a * a * vrr + b * b * vzz + 2 * a * b * vrz) / n);
+  };
+  CHECK(r.psi0_sem_grains == Approx(grain_sem(all_r, all_z)).epsilon(1e-9));
+  CHECK(r.candidate("psi0_mean_deflected").sem_grains == Approx(grain_sem(defl_r, defl_z)).epsilon(1e-9));
+  // Through the files: the same per-seed and pooled values in /scatter.
+  std::vector<std::string> files;
+  for (std::size_t s = 0; s < 3; ++s) {
+    const auto path = scratch(fmt::format("thrown-{}.h5", s)).string();
+    std::vector<Grain> g;
+    for (std::size_t i = 0; i < d[s].psi.size(); ++i) {
+      const Eigen::Vector3d v = d[s].smp.velocity.col(static_cast<Eigen::Index>(i));
+      g.push_back({20, d[s].psi[i], std::atan2(v.x(), v.y())});
+    }
+    Scene sc;
+    sc.seed = 41 + static_cast<std::int64_t>(s);
+    files.push_back(write_traj(fmt::format("thrown-{}.h5", s), g, sc));
+  }
+  const auto out = scratch("thrown-out.h5").string();
+  run_scatter(spec_of(files), out, prov());
+  const gj::io::InputFile in(out);
+  // write_traj puts every grain at a fixed speed with v_r = |v| sin psi: the definition again.
+  std::vector<double> file_seed;
+  double pr = 0, pz = 0;
+  for (std::size_t s = 0; s < 3; ++s) {
+    double sr = 0, sz = 0;
+    for (double p : d[s].psi) {
+      sr += std::sin(p);
+      sz += std::cos(p);
+    }
+    pr += sr;
+    pz += sz;
+    file_seed.push_back(std::acos(sz / std::hypot(sr, sz)));
+  }
+  const auto got = in.reals("scatter/psi0_seed", {3});
+  for (std::size_t s = 0; s < 3; ++s) CHECK(got[s] == Approx(file_seed[s]).epsilon(1e-12));
+  CHECK(in.real("scatter/psi0") == Approx(std::acos(pz / std::hypot(pr, pz))).epsilon(1e-12));
+  CHECK(in.real("scatter/psi0") > kPi / 2);
+}
