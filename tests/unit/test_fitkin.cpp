@@ -267,3 +267,241 @@ TEST_CASE("fitkin psi0 fits scatter outputs at several X", "[fitkin]") {
                     Catch::Contains("not a scatter output"));
   CHECK(!fs::exists(out2));
 }
+
+// --- Rings built from the tabulated theory, with an error on every input ------------------------
+
+namespace {
+// testdata/THEORY_VALUES.md, e = 0.75: phi, eta*, P/(nT) (evaluated apart from the C++ code).
+struct TableRow {
+  double phi, eta_star, Z;
+};
+const TableRow kTable075[6] = {{0.10, 1.24279050, 1.45610425}, {0.20, 1.84411246, 2.23046875},
+                               {0.30, 3.43027979, 3.60204082}, {0.40, 7.20546883, 6.18518519},
+                               {0.50, 16.59641830, 11.67180044}, {0.55, 30.01493442, 19.26063631}};
+
+// The formulas of docs/MODEL.md typed here (as the program in THEORY_VALUES.md has them), for
+// values the table does not hold; the test checks them against the table first.
+double chi_typed(double p) {
+  const double pf = 0.49, pc = 0.64;
+  if (p < pf) return (1 - p / 2) / std::pow(1 - p, 3);
+  return (1 - pf / 2) * (pc - pf) / (std::pow(1 - pf, 3) * (pc - p));
+}
+double eta_star_typed(double p, double e) {
+  const double c = chi_typed(p);
+  const double cs = 32 * (1 - e) * (1 - 2 * e * e) / (81 - 17 * e + 30 * e * e * (1 - e));
+  const double nu = c * (1 - (1 - e) * (1 - e) / 4) * (1 - cs / 64);
+  const double zeta = 5 * c * (1 - e * e) * (1 + 3 * cs / 32) / 12;
+  const double gamma = 128 * p * p * c * (1 + e) * (1 - cs / 32) / (5 * kPi);
+  const double etak = (1 - 2 * (1 + e) * (1 - 3 * e) * p * c / 5) / (nu - zeta / 2);
+  return etak * (1 + 4 * p * c * (1 + e) / 5) + 3 * gamma / 5;
+}
+double Z_typed(double p, double e) { return 1 + 2 * p * (1 + e) * chi_typed(p); }
+double eta0_typed(double T) { return 5.0 / 16.0 * std::sqrt(T / kPi); }  // m = d = 1
+
+// First-order propagation by central differences: sqrt(sum_i (df/dx_i s_i)^2), independent of
+// any derivative written out by hand.
+template <class F>
+double propagate(F f, const std::vector<double>& x, const std::vector<double>& s) {
+  double var = 0;
+  for (std::size_t i = 0; i < x.size(); ++i) {
+    const double h = 1e-6 * std::abs(x[i]);
+    auto up = x, dn = x;
+    up[i] += h;
+    dn[i] -= h;
+    const double d = (f(up) - f(dn)) / (2 * h);
+    var += d * s[i] * d * s[i];
+  }
+  return std::sqrt(var);
+}
+
+// Relative errors of the inputs, different for each so that a term taken with the wrong weight
+// shows.
+struct Rel {
+  double n = 0.010, phi = 0.005, Tr = 0.020, Tt = 0.025, Tz = 0.015, Tg = 0.030, P = 0.012,
+         diag = 0.017, rz = 0.020, D = 0.010;
+};
+
+struct NoisyRing {
+  double phi, n, Tr, Tt, Tz, Tg, P, Prr, Ptt, Pzz, D, srz;
+};
+
+// Six rings (dr = 2.2, R_tar = 11) at the table's phi; e = 0.75 and mu as given. With mu = 0 the
+// stresses come from the table; otherwise from the typed formulas at e_bar typed here.
+std::vector<NoisyRing> noisy_rings(double mu, double yield) {
+  const double ee = mu == 0 ? 0.75 : 0.75 - kPi / 2 * mu + 4.5 * mu * mu;
+  std::vector<NoisyRing> r;
+  for (std::size_t i = 0; i < 6; ++i) {
+    NoisyRing g{};
+    g.phi = kTable075[i].phi;
+    g.n = 6 * g.phi / kPi;
+    g.Tr = 0.010 + 0.002 * static_cast<double>(i);
+    g.Tt = 0.008 + 0.001 * static_cast<double>(i);
+    g.Tz = 0.012;
+    g.Tg = (g.Tr + g.Tt + g.Tz) / 3;
+    const double Z = mu == 0 ? kTable075[i].Z : Z_typed(g.phi, ee);
+    const double es = mu == 0 ? kTable075[i].eta_star : eta_star_typed(g.phi, ee);
+    g.Prr = g.n * g.Tr * Z;
+    g.Ptt = g.n * g.Tt * Z;
+    g.Pzz = g.n * g.Tz * Z;
+    g.P = (g.Prr + g.Ptt + g.Pzz) / 3;
+    g.D = -0.02 - 0.01 * static_cast<double>(i);
+    g.srz = yield - es * eta0_typed(g.Tg) * g.D;
+    r.push_back(g);
+  }
+  return r;
+}
+
+std::string write_noisy_mesh(const std::string& name, double mu, double yield, const Rel& q = {}) {
+  const auto path = scratch(name).string();
+  const auto rings = noisy_rings(mu, yield);
+  gj::io::OutputFile out(path, {"meshstats", "meshstats --test"});
+  const std::size_t k = rings.size();
+  std::vector<double> edges;
+  for (std::size_t i = 0; i <= k; ++i) edges.push_back(2.2 * static_cast<double>(i));
+  std::vector<double> sigma(9 * k, 0.0), sigma_sem(9 * k, 0.0);
+  for (std::size_t i = 0; i < k; ++i) {
+    const auto& g = rings[i];
+    sigma[9 * i + 0] = g.Prr;
+    sigma[9 * i + 4] = g.Ptt;
+    sigma[9 * i + 8] = g.Pzz;
+    sigma[9 * i + 2] = g.srz;
+    sigma[9 * i + 6] = 1.1 * g.srz;
+    for (int a : {0, 4, 8}) sigma_sem[9 * i + static_cast<std::size_t>(a)] = q.diag * sigma[9 * i + static_cast<std::size_t>(a)];
+    sigma_sem[9 * i + 2] = q.rz * std::abs(g.srz);
+    sigma_sem[9 * i + 6] = q.rz * std::abs(sigma[9 * i + 6]);
+  }
+  auto put = [&](const std::string& nm, double NoisyRing::*field, double rel) {
+    std::vector<double> v, s;
+    for (const auto& g : rings) {
+      v.push_back(g.*field);
+      s.push_back(rel * std::abs(g.*field));
+    }
+    gj::h5::write_dataset(out.root(), "fields/" + nm, v.data(), {k});
+    gj::h5::write_dataset(out.root(), "fields/" + nm + "_sem", s.data(), {k});
+  };
+  gj::h5::write_dataset(out.root(), "mesh/r_edges", edges.data(), {edges.size()});
+  const std::vector<double> z = {0, 5};
+  gj::h5::write_dataset(out.root(), "mesh/z_edges", z.data(), {2});
+  put("n", &NoisyRing::n, q.n);
+  put("phi", &NoisyRing::phi, q.phi);
+  put("T_r", &NoisyRing::Tr, q.Tr);
+  put("T_theta", &NoisyRing::Tt, q.Tt);
+  put("T_z", &NoisyRing::Tz, q.Tz);
+  put("T_g", &NoisyRing::Tg, q.Tg);
+  put("P", &NoisyRing::P, q.P);
+  put("D_rz", &NoisyRing::D, q.D);
+  gj::h5::write_dataset(out.root(), "fields/sigma", sigma.data(), {k, 3, 3});
+  gj::h5::write_dataset(out.root(), "fields/sigma_sem", sigma_sem.data(), {k, 3, 3});
+  gj::Parameters run;
+  run.set("e", 0.75);
+  run.set("mu", mu);
+  gj::h5::Handle g = gj::h5::require_group(out.root(), "parameters/demrun");
+  gj::h5::write_attrs(g, run);
+  gj::Parameters wall;
+  wall.set("diameter", 22.0);
+  gj::h5::Handle gw = gj::h5::require_group(out.root(), "parameters/wallgen");
+  gj::h5::write_attrs(gw, wall);
+  out.write_parameters({});
+  out.commit();
+  return path;
+}
+}  // namespace
+
+TEST_CASE("the typed theory formulas of the test reproduce testdata/THEORY_VALUES.md", "[fitkin]") {
+  // So that the values they give below, where the table has no row, come from outside the code.
+  for (const auto& row : kTable075) {
+    INFO("phi = " << row.phi);
+    CHECK(eta_star_typed(row.phi, 0.75) == Approx(row.eta_star).epsilon(1e-8));
+    CHECK(Z_typed(row.phi, 0.75) == Approx(row.Z).epsilon(1e-8));
+  }
+  CHECK(eta_star_typed(0.5, 0.75 - kPi / 2 * 0.2 + 4.5 * 0.04) == Approx(14.6277779).epsilon(1e-8));
+}
+
+TEST_CASE("fitkin eos: Z against the tabulated theory, errors from every input propagated",
+          "[fitkin]") {
+  const Rel q;
+  for (const double mu : {0.0, 0.2}) {
+    INFO("mu = " << mu);
+    const auto m = write_noisy_mesh("eos-noisy.h5", mu, 0.0);
+    const auto out = scratch("eos-noisy-out.h5").string();
+    run_eos(mesh_spec({m}), out, prov());
+    const gj::io::InputFile in(out);
+    const auto rings = noisy_rings(mu, 0.0);
+    const auto Z = in.reals("eos/Z", {6}), Zt = in.reals("eos/Z_theory", {6}), Zs = in.reals("eos/Z_sem", {6});
+    const auto ee = in.reals("eos/e_eff", {6});
+    const char* lab[3] = {"Z_r", "Z_theta", "Z_z"};
+    for (std::size_t i = 0; i < 6; ++i) {
+      INFO("ring " << i);
+      const auto& g = rings[i];
+      const double want = mu == 0 ? kTable075[i].Z : Z_typed(g.phi, 0.6158407346410207);
+      CHECK(ee[i] == Approx(mu == 0 ? 0.75 : 0.6158407).epsilon(1e-7));
+      CHECK(Z[i] == Approx(want).epsilon(1e-8));
+      CHECK(Zt[i] == Approx(want).epsilon(1e-8));
+      const auto ratio = [](const std::vector<double>& x) { return x[0] / (x[1] * x[2]); };
+      CHECK(Zs[i] == Approx(propagate(ratio, {g.P, g.n, g.Tg}, {q.P * g.P, q.n * g.n, q.Tg * g.Tg}))
+                         .epsilon(1e-6));
+      const double Pa[3] = {g.Prr, g.Ptt, g.Pzz}, Ta[3] = {g.Tr, g.Tt, g.Tz}, rT[3] = {q.Tr, q.Tt, q.Tz};
+      for (std::size_t a = 0; a < 3; ++a) {
+        INFO(lab[a]);
+        CHECK(in.reals(fmt::format("eos/{}", lab[a]), {6})[i] == Approx(want).epsilon(1e-8));
+        CHECK(in.reals(fmt::format("eos/{}_sem", lab[a]), {6})[i] ==
+              Approx(propagate(ratio, {Pa[a], g.n, Ta[a]}, {q.diag * Pa[a], q.n * g.n, rT[a] * Ta[a]}))
+                  .epsilon(1e-6));
+      }
+    }
+  }
+}
+
+TEST_CASE("fitkin viscosity: eta* against the tabulated theory, errors on sigma, D and T", "[fitkin]") {
+  const Rel q;
+  for (const double mu : {0.0, 0.2}) {
+    INFO("mu = " << mu);
+    const auto m = write_noisy_mesh("visc-noisy.h5", mu, 0.0);
+    const auto out = scratch("visc-noisy-out.h5").string();
+    run_viscosity(mesh_spec({m}), out, prov());
+    const gj::io::InputFile in(out);
+    const auto rings = noisy_rings(mu, 0.0);
+    REQUIRE(in.reals("viscosity/ring", {0}) == std::vector<double>{1, 2, 3, 4});
+    const auto es = in.reals("viscosity/eta_star_study", {4});
+    const auto ess = in.reals("viscosity/eta_star_study_sem", {4});
+    const auto en = in.reals("viscosity/eta_star_newtonian", {4});
+    const auto ens = in.reals("viscosity/eta_star_newtonian_sem", {4});
+    const auto et = in.reals("viscosity/eta_star_theory", {4});
+    for (std::size_t j = 0; j < 4; ++j) {
+      const std::size_t i = j + 1;
+      INFO("ring " << i);
+      const auto& g = rings[i];
+      const double want = mu == 0 ? kTable075[i].eta_star : eta_star_typed(g.phi, 0.6158407346410207);
+      CHECK(es[j] == Approx(want).epsilon(1e-8));
+      CHECK(et[j] == Approx(want).epsilon(1e-8));
+      CHECK(en[j] == Approx(want / 2).epsilon(1e-8));
+      // eta* = -sigma_rz / (D_rz eta_0(T_g)), as a function of its measured inputs.
+      const auto f = [](const std::vector<double>& x) { return -x[0] / (x[1] * eta0_typed(x[2])); };
+      const double want_sem = propagate(f, {g.srz, g.D, g.Tg}, {q.rz * std::abs(g.srz), q.D * std::abs(g.D), q.Tg * g.Tg});
+      CHECK(ess[j] == Approx(want_sem).epsilon(1e-6));
+      CHECK(ens[j] == Approx(want_sem / 2).epsilon(1e-6));
+    }
+    if (mu != 0) CHECK(et[3] == Approx(14.6277779).epsilon(1e-8));  // phi = 0.5 at e_bar(0.75, 0.2)
+  }
+}
+
+TEST_CASE("fitkin yield: sigma_Y and its error from sigma, D, T and phi", "[fitkin]") {
+  const Rel q;
+  const double Y = 0.0123;
+  const auto m = write_noisy_mesh("yield-noisy.h5", 0.0, Y);
+  const auto out = scratch("yield-noisy-out.h5").string();
+  run_yield(mesh_spec({m}), out, prov());
+  const gj::io::InputFile in(out);
+  const auto rings = noisy_rings(0.0, Y);
+  const auto sy = in.reals("yield/sigma_Y", {6}), se = in.reals("yield/sigma_Y_sem", {6});
+  for (std::size_t i = 0; i < 6; ++i) {
+    INFO("ring " << i);
+    const auto& g = rings[i];
+    CHECK(sy[i] == Approx(Y).epsilon(1e-7));
+    // sigma_Y = sigma_rz + eta_0(T_g) eta*(phi) D_rz with the typed eta*.
+    const auto f = [](const std::vector<double>& x) { return x[0] + eta0_typed(x[2]) * eta_star_typed(x[3], 0.75) * x[1]; };
+    const double want = propagate(f, {g.srz, g.D, g.Tg, g.phi},
+                                  {q.rz * std::abs(g.srz), q.D * std::abs(g.D), q.Tg * g.Tg, q.phi * g.phi});
+    CHECK(se[i] == Approx(want).epsilon(1e-5));
+  }
+}
