@@ -1,6 +1,7 @@
 // The Levenberg-Marquardt fit and the psi0(X) interpolation (lib/theory/fit.hpp).
 #include <catch2/catch.hpp>
 
+#include <array>
 #include <cmath>
 
 #include "core/error.hpp"
@@ -14,13 +15,20 @@ double gauss(gj::Rng& rng) {  // Box-Muller, platform-independent
   const double u = 1 - rng.uniform(), v = rng.uniform();
   return std::sqrt(-2 * std::log(u)) * std::cos(2 * 3.14159265358979323846 * v);
 }
+// The paper's form (docs/MODEL.md), typed here so that the data do not come from the code under
+// test: psi0 = sqrt(C0'^2 (1 - exp(-C1^2 X^2 / C0'^2))) + C2, C0' = C0 - C2.
+double psi0_paper(double X, double C0, double C1, double C2) {
+  const double c = C0 - C2;
+  if (c == 0) return C2;
+  return std::sqrt(c * c * (1 - std::exp(-C1 * C1 * X * X / (c * c)))) + C2;
+}
 const std::vector<double> kX = {0.4, 0.6, 0.8, 1.0, 1.3, 1.7, 2.2, 3.0, 4.0, 6.0};
 constexpr double kC0 = 1.25, kC1 = 0.9, kC2 = 0.08, kSigma = 0.01;
 
 FitResult noisy_fit(gj::Rng& rng, bool weighted) {
   std::vector<double> y, s;
   for (double x : kX) {
-    y.push_back(psi0_model(x, kC0, kC1, kC2) + kSigma * gauss(rng));
+    y.push_back(psi0_paper(x, kC0, kC1, kC2) + kSigma * gauss(rng));
     s.push_back(weighted ? kSigma : 0.0);
   }
   return fit_psi0(kX, y, s);
@@ -35,9 +43,18 @@ TEST_CASE("psi0 model has the asymptotes of docs/MODEL.md", "[fit]") {
   CHECK(psi0_model(2.0, kC0, -kC1, kC2) == psi0_model(2.0, kC0, kC1, kC2));
 }
 
+TEST_CASE("psi0_model is the paper's form", "[fit]") {
+  for (const double x : {0.0, 0.1, 0.5, 1.0, 2.5, 7.0, 40.0})
+    for (const auto& c : {std::array<double, 3>{kC0, kC1, kC2}, std::array<double, 3>{1.6, 0.4, -0.2},
+                          std::array<double, 3>{0.5, 2.0, 0.5}}) {
+      INFO("X = " << x << ", C = " << c[0] << " " << c[1] << " " << c[2]);
+      CHECK(psi0_model(x, c[0], c[1], c[2]) == Approx(psi0_paper(x, c[0], c[1], c[2])).epsilon(1e-14));
+    }
+}
+
 TEST_CASE("the fit recovers exact constants from noiseless data", "[fit]") {
   std::vector<double> y;
-  for (double x : kX) y.push_back(psi0_model(x, kC0, kC1, kC2));
+  for (double x : kX) y.push_back(psi0_paper(x, kC0, kC1, kC2));
   const auto r = fit_psi0(kX, y, std::vector<double>(kX.size(), kSigma));
   CHECK(r.weighted);
   CHECK(r.p(0) == Approx(kC0).epsilon(1e-7));
@@ -75,7 +92,9 @@ TEST_CASE("the fit recovers known constants from noisy data with errors of the r
       CHECK(spread > 0.8);
       CHECK(spread < 1.3);
     }
-    if (weighted) CHECK(chi2 / reps == Approx(1.0).epsilon(0.15));
+    // chi2/dof of a weighted fit has mean 1 and spread sqrt(2/dof): the mean of `reps` fits
+    // lies within 4 of its standard errors.
+    if (weighted) CHECK(chi2 / reps == Approx(1.0).margin(4 * std::sqrt(2.0 / (kX.size() - 3) / reps)));
   }
 }
 
@@ -109,7 +128,7 @@ TEST_CASE("the psi0 fit reports the branch C1 >= 0, C0 >= C2, its covariance car
   CHECK(r.err(0) == Approx(std::sqrt(r.cov(0, 0))));
   // A fit started on the mirror side ends on the reported branch.
   std::vector<double> y;
-  for (double x : kX) y.push_back(psi0_model(x, kC0, kC1, kC2));
+  for (double x : kX) y.push_back(psi0_paper(x, kC0, kC1, kC2));
   const FitResult f = fit_psi0(kX, y, std::vector<double>(kX.size(), kSigma));
   CHECK(f.p(0) >= f.p(2));
   CHECK(f.p(0) == Approx(kC0).epsilon(1e-6));

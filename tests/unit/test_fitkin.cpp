@@ -232,6 +232,12 @@ std::string write_scatter_out(const std::string& name, double X, double psi0, do
 }
 }  // namespace
 
+// The paper's psi0(X) typed here (docs/MODEL.md), so that the data do not come from the code.
+double psi0_paper(double X, double C0, double C1, double C2) {
+  const double c = C0 - C2;
+  return std::sqrt(c * c * (1 - std::exp(-C1 * C1 * X * X / (c * c)))) + C2;
+}
+
 TEST_CASE("fitkin psi0 fits scatter outputs at several X", "[fitkin]") {
   gj::Rng rng(gj::derive_seed(1, "test/fitkin/psi0"));
   const double C0 = 1.3, C1 = 0.7, C2 = 0.05, s = 0.01;
@@ -240,7 +246,7 @@ TEST_CASE("fitkin psi0 fits scatter outputs at several X", "[fitkin]") {
   for (double X : {0.5, 0.8, 1.1, 1.5, 2.0, 2.8, 4.0, 5.5}) {
     const double u = 1 - rng.uniform(), v = rng.uniform();
     const double noise = s * std::sqrt(-2 * std::log(u)) * std::cos(2 * kPi * v);
-    files.push_back(write_scatter_out(fmt::format("sc{}.h5", i++), X, psi0_model(X, C0, C1, C2) + noise, s));
+    files.push_back(write_scatter_out(fmt::format("sc{}.h5", i++), X, psi0_paper(X, C0, C1, C2) + noise, s));
   }
   const auto out = scratch("fit.h5").string();
   run_fit_psi0({files, 50}, out, prov());
@@ -257,6 +263,16 @@ TEST_CASE("fitkin psi0 fits scatter outputs at several X", "[fitkin]") {
   }
   CHECK(in.reals("fit/covariance", {3, 3}).size() == 9);
   CHECK(in.reals("fit/curve/psi0", {50}).size() == 50);
+  // The curve is the paper's form at the fitted constants, over X in [0, 1.25 max X].
+  const auto cx = in.reals("fit/curve/X", {50}), cy = in.reals("fit/curve/psi0", {50});
+  CHECK(cx.front() == 0.0);
+  CHECK(cx.back() == Approx(1.25 * 5.5).epsilon(1e-12));
+  for (std::size_t j = 0; j < 50; ++j)
+    CHECK(cy[j] == Approx(psi0_paper(cx[j], in.real("fit/C0"), in.real("fit/C1"), in.real("fit/C2"))).epsilon(1e-12));
+  // One noisy fit: chi2 within 4 standard deviations sqrt(2 dof) of its mean dof (8 points, 3 constants).
+  CHECK(in.real("fit/dof") == 5);
+  CHECK(std::abs(in.real("fit/chi2") - 5) < 4 * std::sqrt(10.0));
+  CHECK(in.real("fit/chi2") > 0);
   CHECK(lines(fs::path(out).replace_extension(".tsv")) == 2);
   CHECK(lines(fs::path(out).parent_path() / "fit.curve.tsv") == 51);
   // Too few distinct X, or an input that is not a scatter output: refused, no output.

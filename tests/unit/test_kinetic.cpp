@@ -99,6 +99,16 @@ TEST_CASE("e = 1: no cooling, no cumulant, Enskog's dense-gas viscosity", "[theo
 TEST_CASE("eta_kin and the effective restitution coefficient", "[theory]") {
   CHECK(rel(eta_scale(4.0), 5.0 / 16.0 * std::sqrt(4.0 / kPi), 1e-14));
   CHECK(rel(eta_kin(0.3, 0.75, 2.0), eta_scale(2.0) * eta_star(0.3, 0.75), 1e-14));
+  // Against THEORY_VALUES.md's eta*(0.3, 0.75) = 3.43027979 and eta_0 = (5/(16 d^2)) sqrt(m T/pi).
+  CHECK(rel(eta_kin(0.3, 0.75, 2.0), 5.0 / 16.0 * std::sqrt(2.0 / kPi) * 3.43027979, 2e-9));
+  CHECK(rel(eta_kin(0.5, 0.616, 0.01, 2.0, 1.5), 5.0 / (16.0 * 2.25) * std::sqrt(0.02 / kPi) * 14.63004425, 2e-9));
+  // The expansion typed from docs/MODEL.md, e - (pi/2) mu + (9/2) mu^2, at several points.
+  for (const double e : {1.0, 0.75, 0.3})
+    for (const double mu : {0.0, 0.05, 0.2, 0.4}) {
+      INFO("e = " << e << ", mu = " << mu);
+      CHECK(std::abs(e_bar(e, mu) - (e - 1.5707963267948966 * mu + 4.5 * mu * mu)) < 1e-15);
+      CHECK(std::abs(effective_e(e, mu) - (mu == 0 ? e : e - 1.5707963267948966 * mu + 4.5 * mu * mu)) < 1e-15);
+    }
   CHECK(rel(eta_kin(0.3, 0.75, 2.0, 4.0, 2.0), 5.0 / 64.0 * std::sqrt(8.0 / kPi) * eta_star(0.3, 0.75), 1e-14));
   // docs/MODEL.md and testdata/THEORY_VALUES.md: e_bar(0.75, 0.2) = 0.6158407.
   CHECK(std::abs(e_bar(0.75, 0.2) - 0.6158407) < 5e-8);
@@ -159,6 +169,10 @@ TEST_CASE("full Jenkins-Zhang e_bar: closed forms equal the collision averages",
         CHECK(rel(jz.a1, -(a0.JG + a0.J2) / T, 1e-10));
         CHECK(rel(jz.a2, 2.5 * dshare / T, 1e-6));
         CHECK(rel(jz.e_bar, e - 0.5 * (jz.a1 - jz.a2 * jz.b1 / jz.b2), 1e-15));
+        // e_bar from the averages of the test alone, not from the code's coefficients.
+        const double a1 = -(a0.JG + a0.J2) / T, a2 = 2.5 * dshare / T;
+        const double b1 = a0.J2 / (4 * T), b2 = -a0.JG / (4 * T);
+        CHECK(std::abs(jz.e_bar - (e - 0.5 * (a1 - a2 * b1 / b2))) < 1e-6);
       }
 }
 
