@@ -4,7 +4,9 @@
 Each entry of testdata/golden/golden.toml names a command (run with {bin} = the build's bin
 folder and {out} = the output path) and the file it must reproduce, with its tolerances.
 Every group, dataset and attribute is compared, in both directions (an entry present on one side
-only fails); provenance (command_line, version, /h5md/creator, /h5md/author) is ignored.
+only fails): numbers within the tolerances, strings exactly, object references by their targets
+(the path each points to, "<NULL reference>" for a NULL one); provenance (command_line,
+version, /h5md/creator, /h5md/author) is ignored.
 
   golden.py check  --bin DIR --testdata DIR --work DIR     # compare (ctest runs this)
   golden.py update --bin DIR --testdata DIR --work DIR     # write NAME.new, print differences
@@ -34,17 +36,51 @@ def walk(f):
     return out
 
 
+def target(f, ref):
+    """What an object reference points to, as a path in its file (a reference is compared by
+    its target: the same object in two files has different addresses)."""
+    if not isinstance(ref, h5py.Reference) or not ref:
+        return "<NULL reference>"
+    try:
+        name = f[ref].name
+    except Exception:  # h5py: "Invalid HDF5 object reference"
+        return "<unresolved reference>"
+    return name if name else "<unlinked object>"
+
+
+def read(obj, attr=None):
+    """The value of a dataset (attr None) or of one of its attributes, with object references
+    replaced by their targets and strings decoded, so that every kind compares by content."""
+    if attr is None:
+        dtype, value = obj.dtype, obj[()]
+    else:
+        dtype, value = obj.attrs.get_id(attr).dtype, obj.attrs[attr]
+    if h5py.check_dtype(ref=dtype) is not None:
+        refs = np.asarray(value, dtype=object)
+        return np.array([target(obj.file, r) for r in refs.ravel()], dtype=object).reshape(refs.shape)
+    a = np.asarray(value)
+    if a.dtype.kind in "OSU":
+        flat = [v.decode("utf-8", "replace") if isinstance(v, bytes) else v for v in a.ravel()]
+        return np.array(flat, dtype=object).reshape(a.shape)
+    return a
+
+
 def same_value(a, b, rtol, atol):
     a, b = np.asarray(a), np.asarray(b)
     if a.shape != b.shape:
         return f"shape {a.shape} != {b.shape}"
+    if (a.dtype.kind == "O") != (b.dtype.kind == "O"):
+        return "types differ"
+    if a.dtype.kind == "O":  # reference targets and strings: equal or not
+        if a.shape == () and a[()] != b[()]:
+            return f"{a[()]!r} != {b[()]!r}"
+        bad = [(x, y) for x, y in zip(a.ravel(), b.ravel()) if x != y]
+        return f"{len(bad)} value(s) differ, first {bad[0][0]!r} != {bad[0][1]!r}" if bad else None
     if a.dtype.kind in "fc" or b.dtype.kind in "fc":
         if not np.allclose(a, b, rtol=rtol, atol=atol, equal_nan=True):
             diff = np.max(np.abs(a.astype(float) - b.astype(float)))
             return f"values differ (max abs difference {diff:.3g}, rtol {rtol}, atol {atol})"
         return None
-    if a.dtype.kind == "O" or b.dtype.kind == "O":  # object references, strings
-        return None if a.dtype.kind == b.dtype.kind else "types differ"
     return None if np.array_equal(a, b) else "values differ"
 
 
@@ -68,14 +104,14 @@ def compare(new_path, ref_path, rtol, atol):
             if isinstance(x, h5py.Dataset):
                 if x.dtype != y.dtype:
                     diffs.append(f"{path}: dtype {x.dtype} != {y.dtype}")
-                elif (msg := same_value(x[()], y[()], rtol, atol)):
+                elif (msg := same_value(read(x), read(y), rtol, atol)):
                     diffs.append(f"{path}: {msg}")
             for name in sorted(set(x.attrs) | set(y.attrs)):
                 if name in IGNORED_ATTRS:
                     continue
                 if name not in x.attrs or name not in y.attrs:
                     diffs.append(f"{path}@{name}: present in one file only")
-                elif (msg := same_value(x.attrs[name], y.attrs[name], rtol, atol)):
+                elif (msg := same_value(read(x, name), read(y, name), rtol, atol)):
                     diffs.append(f"{path}@{name}: {msg}")
     return diffs
 
