@@ -119,7 +119,36 @@ f = h5py.File("int.h5"); c = h5py.File("int.ck.h5")
 assert f.attrs["complete"] == 1 and f.attrs["finished"] == 0 and "SIGINT" in f.attrs["stop_reason"]
 assert f["particles/grains/position/value"].shape[0] >= 2 and "checkpoint" in c
 PY
-"$D" --resume int.ck.h5 --t-end 3 --progress none -o int2.h5 2>/dev/null; [ $? = 0 ] && ok || bad "resume after SIGINT failed"
+# Resuming integrates on from the checkpoint's time: 5 d/u0 more, every frame written after the
+# resume bitwise that of a run never interrupted (so a resume that lost its state, or one that
+# wrote nothing new, fails).
+t_int=$("$py" -c 'import h5py; print(repr(float(h5py.File("int.ck.h5")["checkpoint"].attrs["time"])))')
+t_end=$("$py" -c "print(repr($t_int + 5))")
+"$D" --resume int.ck.h5 --t-end "$t_end" --progress none -o int2.h5 2>/dev/null && \
+"$D" --jet long.h5 --wall wall.h5 --t-end "$t_end" --progress none -o int_full.h5 2>/dev/null || bad "resume after SIGINT failed"
+"$py" - "$t_int" int2.h5 int_full.h5 <<'PY' && ok || bad "frames after the SIGINT resume differ from the uninterrupted run"
+import sys, h5py, numpy as np
+t_int = float(sys.argv[1])
+with h5py.File(sys.argv[2]) as r, h5py.File(sys.argv[3]) as u:
+    assert r.attrs["finished"] == 1, "the resumed run did not finish"
+    series = []  # every H5MD time series: /particles and /observables
+    r.visititems(lambda n, o: series.append(n) if n.endswith("/value") and n[:-5] + "time" in r else None)
+    assert "particles/grains/position/value" in series and "observables/kinetic_energy/value" in series, series
+    # The scattered grains' records (those before the resume copied, the rest recorded after).
+    for name in ("scattered/id", "scattered/time", "scattered/position", "scattered/velocity"):
+        assert np.array_equal(r[name][()], u[name][()]), f"{name} differs"
+    assert (r["scattered/time"][()] > t_int).sum() > 0, "no grain scattered after the resume"
+    for name in series:
+        tr = r[name[:-len("value")] + "time"][()]
+        tu = u[name[:-len("value")] + "time"][()]
+        after = np.flatnonzero(tr > t_int + 1e-9)
+        assert after.size >= 4, f"{name}: only {after.size} frames after the resume at t = {t_int}"
+        assert np.array_equal(tr, tu), f"{name}: frame times differ"
+        a, b = r[name][()], u[name][()]
+        assert a.shape == b.shape, f"{name}: {a.shape} != {b.shape}"
+        for k in after:
+            assert np.array_equal(a[k], b[k]), f"{name}: frame {k} (t = {tr[k]}) differs after the resume"
+PY
 
 # --virial-wall 0: the same run, the virial of grain pairs alone; grains touching no wall particle
 # keep their virial bitwise, the others lose the grain-wall half (checked against the forces' sign:

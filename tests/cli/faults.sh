@@ -60,24 +60,44 @@ with h5py.File(f"{sig}.h5") as f, h5py.File(f"{sig}.ck.h5") as c:
     assert n in (frames, frames - 1)  # the output adds the stopping state when it is off the grid
     assert np.array_equal(c["particles/grains/position/value"][()], f["particles/grains/position/value"][:n])
 PY
-  # Resuming continues the run: the frames so far are kept, bitwise, and new ones follow.
-  # (to the second frame of the grid after the stop: two more frames)
+  # Resuming continues the run: the frames so far are kept, bitwise, and new ones follow
+  # (to the fourth frame of the grid after the stop: four more frames), each bitwise the frame of
+  # a run never interrupted, in every time series (so a resume that lost part of its state fails).
   t_end=$("$py" -c "
 import h5py
 c = h5py.File('$sig.ck.h5'); p = c['parameters/demrun'].attrs; k = int(p['frame_every'])
-print(repr((int(c['checkpoint'].attrs['step']) // k + 2) * k * float(p['dt'])))")
+print(repr((int(c['checkpoint'].attrs['step']) // k + 4) * k * float(p['dt'])))")
   "$D" --resume "$sig.ck.h5" --t-end "$t_end" --progress none -o "$sig.resumed.h5" 2>"$sig.resume.err" && ok \
     || { bad "SIG$sig: resume failed"; cat "$sig.resume.err"; }
+  "$D" --jet long.h5 --wall wall.h5 --t-end "$t_end" --frame-dt 0.5 --progress none -o "$sig.whole.h5" \
+    2>"$sig.whole.err" || { bad "SIG$sig: the uninterrupted run failed"; cat "$sig.whole.err"; }
   "$py" - "$sig" <<'PY' && ok || bad "SIG$sig: the resumed run does not continue the interrupted one"
 import sys, h5py, numpy as np
 sig = sys.argv[1]
-with h5py.File(f"{sig}.ck.h5") as c, h5py.File(f"{sig}.resumed.h5") as r:
+with h5py.File(f"{sig}.ck.h5") as c, h5py.File(f"{sig}.resumed.h5") as r, h5py.File(f"{sig}.whole.h5") as u:
     assert r.attrs["complete"] == 1 and r.attrs["finished"] == 1
     n = c["particles/grains/position/time"].shape[0]
     rt = r["particles/grains/position/time"][()]
-    assert len(rt) == n + 2, (len(rt), n)
+    assert len(rt) == n + 4, (len(rt), n)
     for el in ("position", "velocity", "angular_velocity"):
         assert np.array_equal(r[f"particles/grains/{el}/value"][:n], c[f"particles/grains/{el}/value"][()]), el
+    ck_step = int(c["checkpoint"].attrs["step"])
+    series = []  # every H5MD time series: /particles and /observables
+    r.visititems(lambda n_, o: series.append(n_) if n_.endswith("/value") and n_[:-5] + "step" in r else None)
+    assert "particles/grains/position/value" in series and "observables/kinetic_energy/value" in series, series
+    for name in series:
+        base = name[:-len("value")]
+        rs, us = r[base + "step"][()], u[base + "step"][()]
+        after = np.flatnonzero(rs > ck_step)
+        assert after.size == 4, f"{name}: {after.size} frames after the resume at step {ck_step}"
+        for k in after:
+            (j,) = np.flatnonzero(us == rs[k])  # the uninterrupted run's frame of that step
+            assert r[base + "time"][k] == u[base + "time"][j], f"{name}: time of step {rs[k]}"
+            assert np.array_equal(r[name][k], u[name][j]), f"{name}: step {rs[k]} differs after the resume"
+    # The earlier frames on the grid are the uninterrupted run's too.
+    for k in np.flatnonzero(rs <= ck_step):
+        (j,) = np.flatnonzero(us == rs[k])
+        assert np.array_equal(r["particles/grains/position/value"][k], u["particles/grains/position/value"][j])
 PY
 done
 
