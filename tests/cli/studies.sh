@@ -3,7 +3,7 @@
 # per step and seed, seeds hashed from the master seed, clean-traj keeps results (and make then
 # has nothing to do), a changed parameter remakes the point; the XDMF sidecar points at the right
 # datasets (and ParaView's XDMF Reader reads them, where pvbatch is installed); check_studies.py
-# fails on a missing study.
+# fails on a missing study and passes on a complete one.
 # usage: studies.sh BIN_DIR WORK_DIR PYTHON
 src=$(cd "$(dirname "$0")/../.." && pwd)
 source "$(dirname "$0")/common.sh"
@@ -122,5 +122,51 @@ fi
 # check_studies.py fails (exit 1) where a study's outputs are missing
 "$py" "$src/pipelines/check_studies.py" "$R/quick" >check.txt 2>&1; rc=$?
 [ "$rc" = 1 ] && grep -q "FAIL" check.txt && ok || { bad "check_studies.py on a partial profile: rc $rc"; cat check.txt; }
+
+# ... and passes (exit 0) on a complete profile: every output it checks, in the layout the
+# studies write (figures, tables with their Markdown, report.md, psi0 rising over 3 X, a real
+# meshstats output as the rheology mesh, flatness near 3); then each sanity check fails on its own.
+C=$work/complete
+"$py" - "$C" "$src/testdata/golden/mesh_tiny.h5" <<'PY' || bad "could not write the complete profile"
+import os, shutil, struct, sys, zlib
+import numpy as np
+C, mesh = sys.argv[1], sys.argv[2]
+def png(path):  # a real 64 x 64 RGB PNG of noise (over 10 kB, as the check wants)
+    rows = np.random.default_rng(1).integers(0, 256, (64, 1 + 64 * 3), dtype=np.uint8)
+    rows[:, 0] = 0
+    chunk = lambda t, d: struct.pack(">I", len(d)) + t + d + struct.pack(">I", zlib.crc32(t + d))
+    data = (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", 64, 64, 8, 2, 0, 0, 0))
+            + chunk(b"IDAT", zlib.compress(rows.tobytes(), 0)) + chunk(b"IEND", b""))
+    open(path, "wb").write(data)
+def table(path, header, rows):
+    with open(path, "w") as f:
+        f.write("\t".join(header) + "\n" + "".join("\t".join(map(str, r)) + "\n" for r in rows))
+    open(path[:-4] + ".md", "w").write("| table |\n")
+for d in ("psi0", "rheology/f0.9-mu0.2"):
+    os.makedirs(os.path.join(C, d))
+png(os.path.join(C, "psi0", "psi0.png"))
+png(os.path.join(C, "rheology", "flatness.png"))
+open(os.path.join(C, "report.md"), "w").write("![](psi0/psi0.png)\n![](rheology/flatness.png)\n")
+table(os.path.join(C, "psi0", "psi0.tsv"), ["e", "X", "psi0", "psi0_sem", "psi0_sem_grains"],
+      [[0.75, 0.5, 0.40, 0.02, 0.01], [0.75, 1.0, 0.70, 0.02, 0.01], [0.75, 2.0, 0.95, 0.03, 0.01]])
+table(os.path.join(C, "rheology", "flatness.tsv"), ["mu", "fill", "flatness_r", "flatness_theta", "flatness_z"],
+      [[0.2, 0.9, 3.1, 2.9, 2.3]])
+shutil.copy(mesh, os.path.join(C, "rheology", "f0.9-mu0.2", "mesh.h5"))
+PY
+"$py" "$src/pipelines/check_studies.py" "$C" >complete.txt 2>&1; rc=$?
+[ "$rc" = 0 ] && ! grep -q "FAIL" complete.txt && grep -q "check_studies: .* 0 failed" complete.txt \
+  && [ "$(grep -c '^check: ok' complete.txt)" -ge 8 ] && ok || { bad "check_studies.py on a complete profile: rc $rc"; cat complete.txt; }
+# spoil NAME PYTHON-LINE: a copy of the complete profile with one thing wrong fails, naming it
+spoil() {
+  rm -rf spoilt && cp -r "$C" spoilt
+  (cd spoilt && "$py" -c "$2")
+  "$py" "$src/pipelines/check_studies.py" spoilt >spoilt.txt 2>&1; local rc=$?
+  [ "$rc" = 1 ] && grep -q "FAIL $1" spoilt.txt && ok || { bad "check_studies.py passed with $1 spoilt (rc $rc)"; cat spoilt.txt; }
+}
+spoil "psi0 rises" "t = open('psi0/psi0.tsv').read(); open('psi0/psi0.tsv', 'w').write(t.replace('0.95', '0.41'))"
+spoil "psi0 never falls" "t = open('psi0/psi0.tsv').read(); open('psi0/psi0.tsv', 'w').write(t.replace('\\t1.0\\t0.7\\t', '\\t1.0\\t1.5\\t'))"
+spoil "flatness near 3" "t = open('rheology/flatness.tsv').read(); open('rheology/flatness.tsv', 'w').write(t.replace('3.1', '6.0'))"
+spoil "report.md shows" "open('report.md', 'w').write('![](psi0/psi0.png)')"
+spoil "P > 0" "import h5py; f = h5py.File('rheology/f0.9-mu0.2/mesh.h5', 'r+'); f['fields/P'][1] = -1.0"
 
 summary studies.sh
