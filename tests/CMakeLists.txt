@@ -48,6 +48,8 @@ granjet_cli_test("unfinished inputs" unfinished)  # finished = 0 runs given to t
 granjet_cli_test("ranges" ranges)          # jetgen makes only what demrun accepts; psi0 counts
 granjet_cli_test("drivers" drivers)        # golden and fuzz drivers fail when they run nothing
 granjet_cli_test("golden refs" golden_refs)  # golden.py compares references by target, strings by text
+granjet_cli_test("h5dump" h5dump)          # h5dump reads every tool's output (skipped without it)
+granjet_cli_test("paraview" paraview)      # ParaView reads the XDMF sidecar (skipped without pvbatch)
 
 add_custom_target(golden-update
   COMMAND ${GRANJET_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/golden/golden.py update

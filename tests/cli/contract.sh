@@ -98,7 +98,7 @@ r = np.linalg.norm(y[links[:, 0]] - y[links[:, 1]], axis=1)
 assert np.allclose(r, 1) and np.allclose(w["connectivity/wall_rest_length"][...], r)
 assert w[w["connectivity/wall_links"].attrs["particles_group"]].name == "/particles/wall"
 PY
-if command -v h5dump >/dev/null; then h5dump -H jet.h5 >/dev/null && ok || bad "h5dump cannot read jet.h5"; fi
+# (HDF5's h5dump reading every tool's output: tests/cli/h5dump.sh, skipped where it is missing)
 
 # meshstats: usage, bad values, refused inputs, and a run on a trajectory written by h5py.
 M="$bin/meshstats"

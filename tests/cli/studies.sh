@@ -2,8 +2,7 @@
 # The study pipelines (pipelines/studies.mk) on one tiny point: make -n changes nothing, one file
 # per step and seed, seeds hashed from the master seed, clean-traj keeps results (and make then
 # has nothing to do), a changed parameter remakes the point; the XDMF sidecar points at the right
-# datasets (and ParaView's XDMF Reader reads them, where pvbatch is installed); check_studies.py
-# fails on a missing study and passes on a complete one.
+# datasets; check_studies.py fails on a missing study and passes on a complete one.
 # usage: studies.sh BIN_DIR WORK_DIR PYTHON
 src=$(cd "$(dirname "$0")/../.." && pwd)
 source "$(dirname "$0")/common.sh"
@@ -94,30 +93,7 @@ PY
 "$py" "$src/pipelines/xdmf.py" bad.h5 2>err.txt; rc=$?
 [ "$rc" = 1 ] && [ "$(wc -l <err.txt)" = 1 ] && grep -q "^xdmf: " err.txt && [ ! -e bad.xmf ] && ok \
   || bad "xdmf.py on an incomplete file: rc $rc, $(cat err.txt)"
-# ParaView itself, where installed (python3-paraview): the XDMF Reader's frame 1 is the file's frame 1
-if command -v pvbatch >/dev/null && pvbatch --version >/dev/null 2>&1; then
-  cat >pv.py <<'PY'
-import sys
-import h5py, numpy as np
-from paraview.simple import XDMFReader
-from paraview import servermanager
-from vtk.util.numpy_support import vtk_to_numpy
-r = XDMFReader(FileNames=["traj.xmf"])
-t = list(r.TimestepValues)
-r.UpdatePipeline(time=t[1])
-d = servermanager.Fetch(r)
-grains = d.GetBlock(0)
-x = vtk_to_numpy(grains.GetPoints().GetData())
-v = vtk_to_numpy(grains.GetPointData().GetArray("velocity"))
-f = h5py.File("traj.h5", "r")
-ok = np.allclose(x, f["particles/grains/position/value"][1]) and np.allclose(v, f["particles/grains/velocity/value"][1])
-print("paraview: frame 1 matches" if ok else "paraview: frame 1 DIFFERS")
-sys.exit(0 if ok else 1)
-PY
-  timeout 300 pvbatch pv.py >pv.txt 2>&1 && grep -q "frame 1 matches" pv.txt && ok || { bad "ParaView's XDMF Reader"; tail -5 pv.txt; }
-else
-  echo "studies.sh: pvbatch not installed: ParaView check skipped"
-fi
+# (ParaView's own reader of the sidecar: tests/cli/paraview.sh, skipped where pvbatch is missing)
 
 # check_studies.py fails (exit 1) where a study's outputs are missing
 "$py" "$src/pipelines/check_studies.py" "$R/quick" >check.txt 2>&1; rc=$?
