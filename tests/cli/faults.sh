@@ -27,6 +27,7 @@ start_long() {  # OUTPUT [more options]
 }
 
 # --- SIGTERM and SIGINT ------------------------------------------------------------------------
+t_ends=""
 for sig in TERM INT; do
   start_long "$sig.h5" --checkpoint "$sig.ck.h5"
   kill -"$sig" "$run_pid"; wait "$run_pid"; st=$?
@@ -69,12 +70,18 @@ c = h5py.File('$sig.ck.h5'); p = c['parameters/demrun'].attrs; k = int(p['frame_
 print(repr((int(c['checkpoint'].attrs['step']) // k + 4) * k * float(p['dt'])))")
   "$D" --resume "$sig.ck.h5" --t-end "$t_end" --progress none -o "$sig.resumed.h5" 2>"$sig.resume.err" && ok \
     || { bad "SIG$sig: resume failed"; cat "$sig.resume.err"; }
-  "$D" --jet long.h5 --wall wall.h5 --t-end "$t_end" --frame-dt 0.5 --progress none -o "$sig.whole.h5" \
-    2>"$sig.whole.err" || { bad "SIG$sig: the uninterrupted run failed"; cat "$sig.whole.err"; }
+  t_ends="$t_ends $t_end"
+done
+
+# One uninterrupted run, to the later of the two ends, for both resumed runs to match.
+t_last=$("$py" -c "print(repr(max(float(t) for t in '$t_ends'.split())))")
+"$D" --jet long.h5 --wall wall.h5 --t-end "$t_last" --frame-dt 0.5 --progress none -o whole.h5 2>whole.err \
+  || { bad "the uninterrupted run failed"; cat whole.err; }
+for sig in TERM INT; do
   "$py" - "$sig" <<'PY' && ok || bad "SIG$sig: the resumed run does not continue the interrupted one"
 import sys, h5py, numpy as np
 sig = sys.argv[1]
-with h5py.File(f"{sig}.ck.h5") as c, h5py.File(f"{sig}.resumed.h5") as r, h5py.File(f"{sig}.whole.h5") as u:
+with h5py.File(f"{sig}.ck.h5") as c, h5py.File(f"{sig}.resumed.h5") as r, h5py.File("whole.h5") as u:
     assert r.attrs["complete"] == 1 and r.attrs["finished"] == 1
     n = c["particles/grains/position/time"].shape[0]
     rt = r["particles/grains/position/time"][()]
