@@ -13,7 +13,6 @@
 #include "io/h5md.hpp"
 #include "theory/fit.hpp"
 #include "theory/fitkin.hpp"
-#include "theory/kinetic.hpp"
 
 namespace fs = std::filesystem;
 using namespace gj::theory;
@@ -30,6 +29,28 @@ fs::path scratch(const std::string& name) {
   return p;
 }
 
+// The formulas of docs/MODEL.md typed here (as the program in THEORY_VALUES.md has them), for
+// values the table does not hold; the test checks them against the table
+// ("the typed theory formulas" below).
+double chi_typed(double p) {
+  const double pf = 0.49, pc = 0.64;
+  if (p < pf) return (1 - p / 2) / std::pow(1 - p, 3);
+  return (1 - pf / 2) * (pc - pf) / (std::pow(1 - pf, 3) * (pc - p));
+}
+double eta_star_typed(double p, double e) {
+  const double c = chi_typed(p);
+  const double cs = 32 * (1 - e) * (1 - 2 * e * e) / (81 - 17 * e + 30 * e * e * (1 - e));
+  const double nu = c * (1 - (1 - e) * (1 - e) / 4) * (1 - cs / 64);
+  const double zeta = 5 * c * (1 - e * e) * (1 + 3 * cs / 32) / 12;
+  const double gamma = 128 * p * p * c * (1 + e) * (1 - cs / 32) / (5 * kPi);
+  const double etak = (1 - 2 * (1 + e) * (1 - 3 * e) * p * c / 5) / (nu - zeta / 2);
+  return etak * (1 + 4 * p * c * (1 + e) / 5) + 3 * gamma / 5;
+}
+double Z_typed(double p, double e) { return 1 + 2 * p * (1 + e) * chi_typed(p); }
+double eta0_typed(double T) { return 5.0 / 16.0 * std::sqrt(T / kPi); }  // m = d = 1
+
+double e_eff_typed(double e, double mu) { return mu == 0 ? e : e - kPi / 2 * mu + 4.5 * mu * mu; }
+
 struct MeshOpts {
   double e = 0.75, mu = 0.0;
   bool demrun = true, wallgen = true, d_rz = true;
@@ -42,7 +63,7 @@ struct MeshOpts {
 std::string write_mesh(const std::string& name, const MeshOpts& o) {
   const auto path = scratch(name).string();
   gj::io::OutputFile out(path, {"meshstats", "meshstats --test"});
-  double ee = effective_e(o.e, o.mu);
+  double ee = e_eff_typed(o.e, o.mu);
   if (!(ee >= 0 && ee <= 1)) ee = o.e;  // mu too large for e_bar: the rings are built at e
   const std::size_t k = 6;
   std::vector<double> edges, phi, n, Tr, Tt, Tz, Tg, P, D, sigma(9 * k, 0.0), sem(k, 0.0),
@@ -55,13 +76,13 @@ std::string write_mesh(const std::string& name, const MeshOpts& o) {
     Tt.push_back(0.008 + 0.001 * static_cast<double>(i));
     Tz.push_back(0.012);
     Tg.push_back((Tr[i] + Tt[i] + Tz[i]) / 3);
-    const double Z = pressure_ratio(phi[i], ee);
+    const double Z = Z_typed(phi[i], ee);
     sigma[9 * i + 0] = n[i] * Tr[i] * Z;
     sigma[9 * i + 4] = n[i] * Tt[i] * Z;
     sigma[9 * i + 8] = n[i] * Tz[i] * Z;
     P.push_back((sigma[9 * i] + sigma[9 * i + 4] + sigma[9 * i + 8]) / 3);
     D.push_back(-0.02 - 0.01 * static_cast<double>(i));
-    sigma[9 * i + 2] = o.yield - eta_kin(phi[i], ee, Tg[i]) * D[i];  // sigma_rz
+    sigma[9 * i + 2] = o.yield - eta0_typed(Tg[i]) * eta_star_typed(phi[i], ee) * D[i];  // sigma_rz
     sigma[9 * i + 6] = 1.1 * sigma[9 * i + 2];                       // sigma_zr
     sigma_sem[9 * i + 2] = o.sigma_rz_sem;
   }
@@ -145,10 +166,12 @@ TEST_CASE("fitkin eos recovers the equation of state of rings built to obey it",
     const auto Zr = in.reals("eos/Z_r", {6}), Zth = in.reals("eos/Z_theta", {6});
     const auto ee = in.reals("eos/e_eff", {6});
     for (std::size_t i = 0; i < 6; ++i) {
-      CHECK(Z[i] == Approx(Zt[i]).epsilon(1e-12));
-      CHECK(Zr[i] == Approx(Zt[i]).epsilon(1e-12));
-      CHECK(Zth[i] == Approx(Zt[i]).epsilon(1e-12));
-      CHECK(ee[i] == (mu == 0 ? 0.75 : e_bar(0.75, 0.2)));
+      const double want = Z_typed(0.55 - 0.06 * static_cast<double>(i), e_eff_typed(0.75, mu));
+      CHECK(Z[i] == Approx(want).epsilon(1e-12));
+      CHECK(Zt[i] == Approx(want).epsilon(1e-12));
+      CHECK(Zr[i] == Approx(want).epsilon(1e-12));
+      CHECK(Zth[i] == Approx(want).epsilon(1e-12));
+      CHECK(ee[i] == Approx(e_eff_typed(0.75, mu)).epsilon(1e-15));
     }
     CHECK(in.has("eos/theory/eta_star"));
     CHECK(lines(fs::path(out).replace_extension(".tsv")) == 7);
@@ -172,8 +195,10 @@ TEST_CASE("fitkin viscosity: eta* per ring in both conventions, the band, the na
   const auto err = in.reals("viscosity/eta_star_study_sem", {4});
   const auto sig = in.reals("viscosity/sigma_rz", {4});
   for (std::size_t i = 0; i < 4; ++i) {
-    CHECK(es[i] == Approx(et[i]).epsilon(1e-12));
-    CHECK(en[i] == Approx(et[i] / 2).epsilon(1e-12));
+    const double want = eta_star_typed(0.55 - 0.06 * static_cast<double>(i + 1), e_eff_typed(0.75, 0.2));
+    CHECK(es[i] == Approx(want).epsilon(1e-12));
+    CHECK(et[i] == Approx(want).epsilon(1e-12));
+    CHECK(en[i] == Approx(want / 2).epsilon(1e-12));
     CHECK(err[i] == Approx(es[i] * 1e-4 / std::abs(sig[i])).epsilon(1e-9));
   }
   CHECK(std::isfinite(in.real("viscosity/naive/slope_all")));
@@ -294,25 +319,6 @@ struct TableRow {
 const TableRow kTable075[6] = {{0.10, 1.24279050, 1.45610425}, {0.20, 1.84411246, 2.23046875},
                                {0.30, 3.43027979, 3.60204082}, {0.40, 7.20546883, 6.18518519},
                                {0.50, 16.59641830, 11.67180044}, {0.55, 30.01493442, 19.26063631}};
-
-// The formulas of docs/MODEL.md typed here (as the program in THEORY_VALUES.md has them), for
-// values the table does not hold; the test checks them against the table first.
-double chi_typed(double p) {
-  const double pf = 0.49, pc = 0.64;
-  if (p < pf) return (1 - p / 2) / std::pow(1 - p, 3);
-  return (1 - pf / 2) * (pc - pf) / (std::pow(1 - pf, 3) * (pc - p));
-}
-double eta_star_typed(double p, double e) {
-  const double c = chi_typed(p);
-  const double cs = 32 * (1 - e) * (1 - 2 * e * e) / (81 - 17 * e + 30 * e * e * (1 - e));
-  const double nu = c * (1 - (1 - e) * (1 - e) / 4) * (1 - cs / 64);
-  const double zeta = 5 * c * (1 - e * e) * (1 + 3 * cs / 32) / 12;
-  const double gamma = 128 * p * p * c * (1 + e) * (1 - cs / 32) / (5 * kPi);
-  const double etak = (1 - 2 * (1 + e) * (1 - 3 * e) * p * c / 5) / (nu - zeta / 2);
-  return etak * (1 + 4 * p * c * (1 + e) / 5) + 3 * gamma / 5;
-}
-double Z_typed(double p, double e) { return 1 + 2 * p * (1 + e) * chi_typed(p); }
-double eta0_typed(double T) { return 5.0 / 16.0 * std::sqrt(T / kPi); }  // m = d = 1
 
 // First-order propagation by central differences: sqrt(sum_i (df/dx_i s_i)^2), independent of
 // any derivative written out by hand.
