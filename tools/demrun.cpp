@@ -19,7 +19,7 @@ int main(int argc, char** argv) {
   std::vector<double> gravity;
   CLI::Option *o_eta_n = nullptr, *o_e = nullptr, *o_kt = nullptr, *o_eta_t = nullptr,
               *o_eta_p = nullptr, *o_dt = nullptr, *o_t_end = nullptr, *o_ck_dt = nullptr,
-              *o_zone = nullptr, *o_gravity = nullptr;
+              *o_zone = nullptr, *o_gravity = nullptr, *o_threads = nullptr;
   const gj::cli::ToolInfo info{
       "demrun",
       "Run the discrete-element simulation of a jet hitting a target: Hookean spring-dashpot "
@@ -80,7 +80,7 @@ int main(int argc, char** argv) {
     app.add_option("--progress", o.progress, "auto (a bar on a terminal, log lines otherwise), bar, log, or none (nothing but "
                    "notes, warnings and errors); all but none end with a one-line summary")
         ->check(CLI::IsMember({"auto", "bar", "log", "none"}))->capture_default_str();
-    add_threads(app, o.threads);
+    o_threads = add_threads(app, o.threads);
   };
   auto run = [&](const gj::io::Provenance& prov) {
     // A resumed run takes its scene and parameters from the checkpoint: any other option would
@@ -99,6 +99,7 @@ int main(int argc, char** argv) {
     if (o_t_end->count()) o.t_end = t_end;
     if (o_ck_dt->count()) o.checkpoint_dt = ck_dt;
     if (o_zone->count()) o.zone_radius = zone;
+    if (!o_threads->count()) o.threads = gj::cli::threads_default(o.threads);
     if (o_gravity->count()) o.params.gravity = Eigen::Vector3d(gravity[0], gravity[1], gravity[2]);
     o.params.integrator = gj::dem::parse_integrator(integrator);
     // Before any work: a --checkpoint over the --resume file it continues is the usual resume.

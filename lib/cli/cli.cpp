@@ -1,8 +1,10 @@
 #include "cli/cli.hpp"
 
 #include <charconv>
+#include <cstdlib>
 #include <cmath>
 #include <iostream>
+#include <string_view>
 
 #ifdef _OPENMP
 #include <omp.h>
@@ -138,7 +140,7 @@ void set_example(CLI::App& app, const std::string& example) {
 }
 
 CLI::Option* add_threads(CLI::App& app, int& threads) {
-  return app.add_option("--threads", threads, "worker threads (0: all cores)")
+  return app.add_option("--threads", threads, "worker threads (0: all cores); not given: SLURM_CPUS_PER_TASK where set")
       ->check(CLI::Range(0, 4096))
       ->capture_default_str();
 }
@@ -157,6 +159,16 @@ void set_threads(int threads) {
 #else
   (void)threads;
 #endif
+}
+
+int threads_default(int fallback) {
+  const char* env = std::getenv("SLURM_CPUS_PER_TASK");
+  if (env == nullptr) return fallback;
+  const std::string_view s(env);
+  int n = 0;
+  const auto [ptr, ec] = std::from_chars(s.data(), s.data() + s.size(), n);
+  if (s.empty() || ec != std::errc() || ptr != s.data() + s.size() || n < 1 || n > 4096) return fallback;
+  return n;
 }
 
 int run_tool(int argc, char** argv, const ToolInfo& info,

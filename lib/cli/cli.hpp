@@ -48,6 +48,10 @@ void set_example(CLI::App& app, const std::string& example);
 
 // Applies --threads (OpenMP); 0 means all cores.
 void set_threads(int threads);
+// The --threads of a run that does not give it: the CPUs Slurm gives the job step
+// (SLURM_CPUS_PER_TASK, an integer in [1, 4096]) where set, so that `srun -c N tool ...` uses its N
+// CPUs; `fallback` otherwise (unset, empty or not such an integer: Slurm sets it only with -c).
+int threads_default(int fallback);
 // The cores this process may run on (OpenMP's count).
 int cores();
 
