@@ -28,8 +28,15 @@ $(error PROFILE=$(PROFILE): no pipelines/profile-$(PROFILE).mk (profiles: $(PROF
 endif
 include pipelines/profile-$(PROFILE).mk
 P := $(RUNS)/$(PROFILE)
-# the tools are built first (Makefile.runs' `build`); STUDY_BUILD= skips that (tests/cli/studies.sh)
-STUDY_BUILD ?= build
+# the tools are built first (Makefile.runs' $(BUILD)/tools.stamp, remade only when a source is newer,
+# so that a finished study is up to date under make -q); STUDY_BUILD= skips that (tests/cli/studies.sh)
+STUDY_BUILD ?= $(TOOLS_STAMP)
+# RUNNER: a command that prefixes the compute-heavy steps (demrun, meshstats, scatter) and nothing
+# else, e.g. RUNNER='srun -n1 -c1 --exact' inside a Slurm allocation (docs/CLUSTER.md). Under a
+# RUNNER, demrun is given no --threads and takes the CPUs of its job step (SLURM_CPUS_PER_TASK);
+# RUN_THREADS sets them either way.
+RUNNER ?=
+RUN_THREADS ?= $(if $(strip $(RUNNER)),,1)
 
 STUDY_TARGETS := psi0 v2 rheology strong-friction snapshot friction all check check-quick report
 .PHONY: $(STUDY_TARGETS) clean-traj clean-studies
@@ -56,10 +63,10 @@ cfg_dep = $(if $(DRY),$(wildcard $1),$1)
 calc = $(shell awk 'BEGIN { printf "%.6g", $1 }')
 
 CHECKPOINT_FLAGS = $(if $(CHECKPOINT_DT),--checkpoint-dt $(CHECKPOINT_DT))
-RUN_FLAGS = --progress $(PROGRESS) --threads 1 $(CHECKPOINT_FLAGS)
+RUN_FLAGS = --progress $(PROGRESS)$(if $(RUN_THREADS), --threads $(RUN_THREADS)) $(CHECKPOINT_FLAGS)
 # one run: pipelines/run_demrun.sh (resumes an interrupted run from its checkpoint, times it into
 # traj-K.time, writes the XDMF sidecar traj-K.xmf)
-DEMRUN = BIN=$(BIN) PYTHON=$(PYTHON) RUN_FLAGS='$(RUN_FLAGS)' sh pipelines/run_demrun.sh
+DEMRUN = BIN=$(BIN) PYTHON=$(PYTHON) RUN_FLAGS='$(RUN_FLAGS)' $(RUNNER) sh pipelines/run_demrun.sh
 
 # POINT study,name,seeds,jetgen args,wallgen args,demrun args,cost descriptor: the rules of one point
 # (the cost descriptor is "area length fill mu t_end zone_radius frame_dt virial" for studies_cost.py)
@@ -89,7 +96,7 @@ $(foreach e,$(PSI0_E),$(foreach x,$(PSI0_X),$(eval $(call POINT,psi0,$(call psi0
   $(call calc,3.14159265 * $(PSI0_JET)^2 / 4) $(PSI0_LENGTH) $(PSI0_FILL) $(PSI0_MU) $(PSI0_T_END) $(call psi0_zone,$e,$x) $(PSI0_FRAME_DT) 0))))
 PSI0_SCATTER := $(foreach n,$(psi0_POINTS),$(PSI0)/$n/scatter.h5)
 $(PSI0_SCATTER): $(PSI0)/%/scatter.h5: $$(psi0/$$*_TRAJS) | $(STUDY_BUILD)
-	$(BIN)/scatter $^ --tmin $(PSI0_TMIN) --tmax $(PSI0_TMAX) -o $@
+	$(RUNNER) $(BIN)/scatter $^ --tmin $(PSI0_TMIN) --tmax $(PSI0_TMAX) -o $@
 PSI0_FITS := $(foreach e,$(PSI0_E),$(PSI0)/fit-e$e.psi0.h5)
 $(PSI0_FITS): $(PSI0)/fit-e%.psi0.h5: $$(foreach x,$$(PSI0_X),$$(PSI0)/$$(call psi0_name,$$*,$$x)/scatter.h5) | $(STUDY_BUILD)
 	$(BIN)/fitkin psi0 $^ -o $@
@@ -116,7 +123,7 @@ $(foreach l,$(V2_ASPECT),$(eval $(call POINT,v2,l$l,$(V2_SEEDS),\
   $(V2_AREA) $(V2_LENGTH) $(V2_FILL) $(V2_MU) $(V2_T_END) $(call calc,$(V2_TARGET) / 2 + 5) $(V2_FRAME_DT) 0)))
 V2_SCATTER := $(foreach n,$(v2_POINTS),$(V2)/$n/scatter.h5)
 $(V2_SCATTER): $(V2)/%/scatter.h5: $$(v2/$$*_TRAJS) | $(STUDY_BUILD)
-	$(BIN)/scatter $^ --tmin $(V2_TMIN) --tmax $(V2_TMAX) -o $@
+	$(RUNNER) $(BIN)/scatter $^ --tmin $(V2_TMIN) --tmax $(V2_TMAX) -o $@
 $(V2)/v2.png: $(V2_SCATTER)
 	$(PYTHON) pipelines/plot_studies.py v2 $^ -o $@
 $(V2)/dNdphi.png: $(V2_SCATTER)
@@ -144,9 +151,9 @@ $(foreach f,$(STRONG_FILLS),$(eval $(call rheo_point,strong-friction,$(STRONG_MU
 RHEO_MESH := $(foreach n,$(rheology_POINTS),$(RHEO)/$n/mesh.h5)
 STRONG_MESH := $(foreach n,$(strong-friction_POINTS),$(STRONG)/$n/mesh.h5)
 $(RHEO_MESH): $(RHEO)/%/mesh.h5: $$(rheology/$$*_TRAJS) | $(STUDY_BUILD)
-	$(BIN)/meshstats $^ --tmin $(RHEO_TMIN) --tmax $(RHEO_TMAX) -o $@
+	$(RUNNER) $(BIN)/meshstats $^ --tmin $(RHEO_TMIN) --tmax $(RHEO_TMAX) -o $@
 $(STRONG_MESH): $(STRONG)/%/mesh.h5: $$(strong-friction/$$*_TRAJS) | $(STUDY_BUILD)
-	$(BIN)/meshstats $^ --tmin $(RHEO_TMIN) --tmax $(RHEO_TMAX) -o $@
+	$(RUNNER) $(BIN)/meshstats $^ --tmin $(RHEO_TMIN) --tmax $(RHEO_TMAX) -o $@
 rheo_meshes = $(foreach f,$(RHEO_FILLS),$(RHEO)/$(call rheo_name,$1,$f)/mesh.h5)
 RHEO_FITKIN := $(foreach mu,$(RHEO_MUS),$(foreach k,eos viscosity yield,$(RHEO)/mu$(mu).$k.h5))
 $(foreach mu,$(RHEO_MUS),$(foreach k,eos viscosity yield,$(eval $(RHEO)/mu$(mu).$k.h5: $(call rheo_meshes,$(mu)) | $(STUDY_BUILD))))
@@ -187,9 +194,30 @@ $(P)/snapshot.png: $(SNAP_TRAJ)
 # tables come as TSV and Markdown (FILE.md beside FILE.tsv)
 # the settable values: those of the profile file, and the snapshot's
 STUDY_VARS := PROFILE $(shell sed -n 's/^\([A-Z0-9_]*\) *?=.*/\1/p' pipelines/profile-$(PROFILE).mk) SNAP_MU SNAP_FILL SNAP_TIME
-# the report reads the values used from $(P)/settings.txt (one `NAME = value` a line)
-REPORT = mkdir -p $(P) && printf '%s\n' $(foreach v,$(sort $(STUDY_VARS)),'$v = $($v)$(if $(filter command line environment,$(origin $v)), [$(origin $v)])') >$(P)/.settings.txt.$$$$ && \
-  mv $(P)/.settings.txt.$$$$ $(P)/settings.txt && $(PYTHON) pipelines/studies_report.py $(P) --bin $(BIN)
+# the report reads the values used from $(P)/settings.txt (one `NAME = value` a line), rewritten
+# (under a temporary name, then renamed) only when a value changes, so that its date and the
+# report's say whether the report is current; under -n / -q a changed one only marks the report stale
+define nl
+
+
+endef
+SETTINGS := $(subst @NL@,,$(subst @NL@ ,$(nl),$(foreach v,$(sort $(STUDY_VARS)),$v = $($v)$(if $(filter command line environment,$(origin $v)), [$(origin $v)])@NL@)))
+ifneq ($(ACTIVE),)
+ifneq ($(call different,$(file <$(P)/settings.txt),$(SETTINGS)),)
+ifeq ($(DRY),)
+$(shell mkdir -p $(P))$(file >$(P)/.settings.txt.tmp,$(SETTINGS))$(shell mv -f $(P)/.settings.txt.tmp $(P)/settings.txt)
+else
+.PHONY: $(P)/settings.txt
+endif
+endif
+endif
+REPORT = mkdir -p $(P) && $(PYTHON) pipelines/studies_report.py $(P) --bin $(BIN)
+# report.md from its inputs: every output of `all`, the values, the tools (their versions) and the
+# script; `all` is then up to date (make -q) once a study has finished
+REPORT_TOOLS := $(wildcard $(foreach t,jetgen wallgen demrun meshstats scatter fitkin,$(BIN)/$t))
+ALL_OUT := $(PSI0_OUT) $(V2_OUT) $(RHEO_OUT) $(STRONG_OUT) $(P)/snapshot.png $(P)/friction.png
+$(P)/report.md: $(ALL_OUT) $(P)/settings.txt $(REPORT_TOOLS) pipelines/studies_report.py
+	@$(REPORT)
 COST = $(PYTHON) pipelines/studies_cost.py --profile $(PROFILE) --dir $(P) \
   --rate-frictional $(COST_RATE_FRICTIONAL) --rate-frictionless $(COST_RATE_FRICTIONLESS) --e $(RHEO_E) $(if $(FLOAT32),--float32)
 ifneq ($(DRY_CHANGED),)
@@ -213,8 +241,7 @@ strong-friction: $(STRONG_OUT)
 snapshot: $(P)/snapshot.png
 	@$(REPORT)
 friction: $(P)/friction.png
-all: $(PSI0_OUT) $(V2_OUT) $(RHEO_OUT) $(STRONG_OUT) $(P)/snapshot.png $(P)/friction.png
-	@$(REPORT)
+all: $(ALL_OUT) $(P)/report.md
 report:
 	@$(REPORT)
 

@@ -1,0 +1,75 @@
+#!/usr/bin/env bash
+# A finished study is up to date: after `make all` on a tiny profile, `make -q all` is true and a
+# second make does nothing (the report and settings.txt keep their dates); a changed value makes
+# only the report stale, and -q / -n write nothing. The build step is a stamp, remade only when a
+# source is newer. RUNNER prefixes demrun, meshstats and scatter and nothing else, and under it
+# demrun is given no --threads (its job step's CPUs); a run through a RUNNER gives the same files.
+# usage: uptodate.sh BIN_DIR WORK_DIR PYTHON
+src=$(cd "$(dirname "$0")/../.." && pwd)
+source "$(dirname "$0")/common.sh"
+
+# every study on tiny jets, one seed a point (about 30 s on 2 cores); make ARGS
+TINY=(PROFILE=quick PSI0_E=0.75 "PSI0_X=0.5 1 1.5 2 2.5" PSI0_LENGTH=6 PSI0_TMIN=1 PSI0_TMAX=14 PSI0_SEEDS=1
+      PSI0_FRAME_DT=2 "V2_ASPECT=1 2" V2_LENGTH=6 V2_TARGET=6 V2_TMIN=1 V2_TMAX=14 V2_SEEDS=1 V2_FRAME_DT=2
+      RHEO_JET=6 RHEO_TARGET=9 RHEO_LENGTH=12 "RHEO_FILLS=0.5 0.7 0.9" RHEO_SEEDS=1 RHEO_TMIN=4 RHEO_TMAX=12
+      RHEO_FRAME_DT=1 "STRONG_FILLS=0.5 0.9" STRONG_SEEDS=1)
+mkb() { make -C "$src" -f Makefile.runs --no-print-directory BIN="$bin" PYTHON="$py" "${TINY[@]}" "$@"; }
+mk() { mkb STUDY_BUILD= RUNS="$work/a" "$@"; }
+P=$work/a/quick
+
+mk -q all >/dev/null 2>&1 && bad "make -q all on a fresh tree: up to date" || ok
+mk -j2 all >run.txt 2>&1 && [ -s "$P/report.md" ] && ok || { bad "make all failed"; tail -20 run.txt; }
+mk -q all >q.txt 2>&1 && ok || { bad "make -q all after a complete run: not up to date"; mk -n all 2>&1 | tail; }
+rep=$(stat -c %Y.%y "$P/report.md") set=$(stat -c %Y.%y "$P/settings.txt")
+sleep 1
+mk all >again.txt 2>&1 && grep -q "Nothing to be done for 'all'" again.txt && ok || { bad "second make all did something"; cat again.txt; }
+[ "$(stat -c %Y.%y "$P/report.md")" = "$rep" ] && [ "$(stat -c %Y.%y "$P/settings.txt")" = "$set" ] && ok \
+  || bad "second make all rewrote the report or settings.txt"
+
+# a changed value: the report is stale (and nothing else); -q and -n leave settings.txt as it was
+mk -q SNAP_TIME=7 all >/dev/null 2>&1 && bad "SNAP_TIME=7: make -q all still true" || ok
+mk -n SNAP_TIME=7 all >plan.txt 2>/dev/null
+grep -q "studies_report.py" plan.txt && ! grep -q "demrun\|meshstats\|scatter\|fitkin\|plot_" plan.txt && ok \
+  || { bad "SNAP_TIME=7: make -n all is not the report alone"; cat plan.txt; }
+[ "$(stat -c %Y.%y "$P/settings.txt")" = "$set" ] && ! grep -q "SNAP_TIME = 7" "$P/settings.txt" && ok \
+  || bad "make -q / -n rewrote settings.txt"
+mk SNAP_TIME=7 all >/dev/null 2>&1 && grep -q "^SNAP_TIME = 7 \[command line\]$" "$P/settings.txt" \
+  && grep -q "SNAP_TIME" "$P/report.md" && ok || bad "SNAP_TIME=7: settings.txt or the report not rewritten"
+mk -q SNAP_TIME=7 all >/dev/null 2>&1 && ok || bad "SNAP_TIME=7 again: not up to date"
+
+# the build step: a stamp newer than every source is up to date; an older one rebuilds, nothing more
+mkdir -p b
+touch b/tools.stamp
+mkb RUNS="$work/a" BUILD="$work/b" SNAP_TIME=7 -q all >/dev/null 2>&1 && ok || bad "a fresh build stamp: make -q all false"
+touch -d 2000-01-01 b/tools.stamp
+mkb RUNS="$work/a" BUILD="$work/b" SNAP_TIME=7 -q all >/dev/null 2>&1 && bad "an old build stamp: make -q all true" || ok
+mkb RUNS="$work/a" BUILD="$work/b" SNAP_TIME=7 -n all >plan.txt 2>/dev/null
+grep -q "cmake --build $work/b" plan.txt && ! grep -q "run_demrun\|meshstats\|scatter \|fitkin\|plot_" plan.txt && ok \
+  || { bad "an old build stamp: the plan is not the build alone"; cat plan.txt; }
+
+# RUNNER: on demrun, meshstats and scatter alone; no --threads under it, --threads 1 without
+mkb STUDY_BUILD= RUNS="$work/c" RUNNER=RUN -n all >plan.txt 2>/dev/null
+n=$(grep -c "run_demrun.sh\|/meshstats \|/scatter " plan.txt)
+[ "$n" -gt 0 ] && [ "$(grep "run_demrun.sh" plan.txt | grep -c " RUN sh pipelines/run_demrun.sh")" = "$(grep -c run_demrun.sh plan.txt)" ] \
+  && [ "$(grep -c "^RUN $bin/meshstats \|^RUN $bin/scatter " plan.txt)" = "$(grep -c "/meshstats \|/scatter " plan.txt)" ] \
+  && ! grep -v "run_demrun.sh\|/meshstats \|/scatter " plan.txt | grep -q "RUN" && ! grep -q -- "--threads" plan.txt \
+  && ok || { bad "RUNNER=RUN: not exactly the heavy steps prefixed"; cat plan.txt; }
+mkb STUDY_BUILD= RUNS="$work/c" -n all 2>/dev/null | grep "run_demrun.sh" | grep -vq -- "--threads 1 " \
+  && bad "without a RUNNER a run is not given --threads 1" || ok
+# a real run through a RUNNER (a script that logs and runs its arguments): the same files
+printf '#!/bin/sh\necho "$*" >>"%s/runner.log"\nexec "$@"\n' "$work" >runner.sh && chmod +x runner.sh
+pt=psi0/e0.75-X1
+mkb STUDY_BUILD= RUNS="$work/r" RUNNER="$work/runner.sh" "$work/r/quick/$pt/scatter.h5" >runner.txt 2>&1 && ok \
+  || { bad "a point through RUNNER failed"; tail runner.txt; }
+[ "$(grep -c "^sh pipelines/run_demrun.sh " runner.log)" = 1 ] && [ "$(grep -c "^$bin/scatter " runner.log)" = 1 ] \
+  && [ "$(wc -l <runner.log)" = 2 ] && ok || { bad "RUNNER ran other than one demrun and one scatter"; cat runner.log; }
+"$py" "$src/tests/cli/slurm_compare.py" "$work/a/quick" "$work/r/quick" "$pt/*.h5" >cmp.txt && ok \
+  || { bad "the point through RUNNER differs from the plain run"; cat cmp.txt; }
+# and the comparison sees a difference
+cp -r "$work/r/quick/$pt" x && "$py" -c "
+import h5py; f = h5py.File('x/scatter.h5', 'r+'); d = f['scatter/counts']; d[0] = d[0] + 1"
+mkdir -p y && mv x y/"$(basename $pt)"
+"$py" "$src/tests/cli/slurm_compare.py" "$work/a/quick/psi0" "$work/y" "$(basename $pt)/*.h5" >cmp2.txt \
+  && bad "slurm_compare.py missed a changed dataset" || grep -q "scatter.h5:/scatter/counts: dataset differs" cmp2.txt && ok \
+  || { bad "slurm_compare.py: wrong report"; cat cmp2.txt; }
+summary uptodate.sh
