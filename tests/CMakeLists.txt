@@ -49,6 +49,7 @@ granjet_cli_test("ranges" ranges)          # jetgen makes only what demrun accep
 granjet_cli_test("drivers" drivers)        # golden and fuzz drivers fail when they run nothing
 granjet_cli_test("slurm threads" slurm_threads)  # --threads follows SLURM_CPUS_PER_TASK unless given
 granjet_cli_test("up to date" uptodate)    # a finished study: make -q all true; RUNNER on the heavy steps
+granjet_cli_test("slurm" slurm)            # a one-machine Slurm cluster: srun --exact, one job per run, scancel
 
 add_custom_target(golden-update
   COMMAND ${GRANJET_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/golden/golden.py update

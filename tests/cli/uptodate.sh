@@ -4,6 +4,7 @@
 # only the report stale, and -q / -n write nothing. The build step is a stamp, remade only when a
 # source is newer. RUNNER prefixes demrun, meshstats and scatter and nothing else, and under it
 # demrun is given no --threads (its job step's CPUs); a run through a RUNNER gives the same files.
+# A run stopped by SIGTERM leaves no trajectory under its final name, and make resumes it.
 # usage: uptodate.sh BIN_DIR WORK_DIR PYTHON
 src=$(cd "$(dirname "$0")/../.." && pwd)
 source "$(dirname "$0")/common.sh"
@@ -72,4 +73,21 @@ mkdir -p y && mv x y/"$(basename $pt)"
 "$py" "$src/tests/cli/slurm_compare.py" "$work/a/quick/psi0" "$work/y" "$(basename $pt)/*.h5" >cmp2.txt \
   && bad "slurm_compare.py missed a changed dataset" || grep -q "scatter.h5:/scatter/counts: dataset differs" cmp2.txt && ok \
   || { bad "slurm_compare.py: wrong report"; cat cmp2.txt; }
+# a run stopped as Slurm stops a job step (scancel, a time limit): make killed, and SIGTERM to every
+# other process of the run at once. No trajectory under its final name (demrun keeps its frames so
+# far there, finished = 0, which run_demrun.sh outlives and removes), the checkpoint stays, and make
+# again resumes the run and finishes it
+I=$work/int/quick/v2/l1
+mkint() { mkb STUDY_BUILD= RUNS="$work/int" V2_ASPECT=1 V2_SEEDS=1 V2_LENGTH=200 V2_TMAX=150 "$@" "$I/traj-1.h5"; }
+setsid bash -c "$(declare -f mkb mkint); $(declare -p TINY src bin py work I); mkint" >int.txt 2>&1 &
+pg=$!
+for _ in $(seq 300); do compgen -G "$I/.traj-1*" >/dev/null && break; sleep 0.1; done
+sleep 0.5
+pkill -KILL -g "$pg" -x make; kill -TERM -- -"$pg" 2>/dev/null
+for _ in $(seq 100); do pgrep -g "$pg" >/dev/null || break; sleep 0.1; done
+[ ! -e "$I/traj-1.h5" ] && [ -s "$I/traj-1.ckpt.h5" ] && ok \
+  || { bad "a run stopped by SIGTERM: $(ls -a "$I" | tr '\n' ' ')"; tail -5 int.txt; }
+mkint >int2.txt 2>&1 && grep -q "resuming $I/traj-1.h5" int2.txt && [ ! -e "$I/traj-1.ckpt.h5" ] \
+  && [ "$("$py" -c "import h5py; print(h5py.File('$I/traj-1.h5', 'r').attrs['finished'])")" = 1 ] && ok \
+  || { bad "make after the stop: not resumed to a finished run"; tail -5 int2.txt; }
 summary uptodate.sh
