@@ -218,7 +218,10 @@ REPORT_TOOLS := $(wildcard $(foreach t,jetgen wallgen demrun meshstats scatter f
 ALL_OUT := $(PSI0_OUT) $(V2_OUT) $(RHEO_OUT) $(STRONG_OUT) $(P)/snapshot.png $(P)/friction.png
 $(P)/report.md: $(ALL_OUT) $(P)/settings.txt $(REPORT_TOOLS) pipelines/studies_report.py
 	@$(REPORT)
-COST = $(PYTHON) pipelines/studies_cost.py --profile $(PROFILE) --dir $(P) \
+# the estimate's wall time is for make's own -j (read from its command line) and, with WORKERS=N
+# (an environment or make variable), for N workers too (docs/CLUSTER.md)
+WORKERS ?=
+COST = $(PYTHON) pipelines/studies_cost.py --profile $(PROFILE) --dir $(P) --make-pid $$PPID $(if $(WORKERS),--workers $(WORKERS)) \
   --rate-frictional $(COST_RATE_FRICTIONAL) --rate-frictionless $(COST_RATE_FRICTIONLESS) --e $(RHEO_E) $(if $(FLOAT32),--float32)
 ifneq ($(DRY_CHANGED),)
 $(info make -n: the parameters of $(words $(DRY_CHANGED)) points are new or changed (point.cfg): their files would be remade)

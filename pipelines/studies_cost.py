@@ -2,8 +2,9 @@
 """Estimate what the studies of a profile will cost before they start (printed by studies.mk).
 
 usage: studies_cost.py --profile NAME --dir RUNS/NAME [--study S ...] [--snapshot STUDY/POINT]
-                       [--rate-frictional R] [--rate-frictionless R] [--e E] "STUDY POINT SEEDS AREA
-                       LENGTH FILL MU T_END ZONE_RADIUS FRAME_DT VIRIAL" ...
+                       [--rate-frictional R] [--rate-frictionless R] [--e E] [--jobs N | --make-pid PID]
+                       [--workers N] "STUDY POINT SEEDS AREA LENGTH FILL MU T_END ZONE_RADIUS FRAME_DT
+                       VIRIAL" ...
 
 The model, per demrun run (documented so that the estimate can be checked against the report's
 measured times):
@@ -20,6 +21,10 @@ measured times):
   float64, an upper bound).
 Runs whose trajectory exists, and points whose result (scatter.h5 or mesh.h5) exists, cost nothing:
 the estimate is of what is still to run.
+- wall time on W workers (make's -j, from --jobs or read from the command line of make --make-pid
+  and MAKEFLAGS; and --workers, e.g. WORKERS=64 for the 64 CPUs of a Slurm allocation,
+  docs/CLUSTER.md): the runs' CPU times shared out longest first, each to the least loaded worker
+  (a worker is a CPU running one single-threaded run); never less than the longest run.
 """
 import argparse
 import math
@@ -62,6 +67,59 @@ def human_bytes(b):
         b /= 1000.0
 
 
+def jobs_of(argv, makeflags=""):
+    """make's -j from its arguments (then MAKEFLAGS, as a sub-make gets it): N, 0 for -j without a
+    number (no limit), None where neither gives one."""
+    def scan(words):
+        i = 0
+        while i < len(words):
+            w = words[i]
+            i += 1
+            if w == "--":
+                break
+            if w.startswith("--jobs"):
+                v = w[len("--jobs="):] if w.startswith("--jobs=") else (words[i] if i < len(words) and words[i].isdigit() else "")
+                return int(v) if v.isdigit() else 0
+            if w.startswith("-") and not w.startswith("--"):
+                for k, c in enumerate(w[1:], 1):
+                    if c in "fCIoW":  # options whose argument follows
+                        if k == len(w) - 1:
+                            i += 1
+                        break
+                    if c == "j":
+                        v = w[k + 1:]
+                        if not v and i < len(words) and words[i].isdigit():
+                            v = words[i]
+                        return int(v) if v.isdigit() else 0
+        return None
+    j = scan(argv)
+    if j is None:
+        flags = makeflags.split()
+        if flags and not flags[0].startswith("-"):  # single-letter flags first, without a dash
+            flags[0] = "-" + flags[0]
+        j = scan(flags)
+    return j
+
+
+def make_jobs(pid):
+    try:
+        with open(f"/proc/{pid}/cmdline", "rb") as fh:
+            argv = [a.decode(errors="replace") for a in fh.read().split(b"\0") if a][1:]
+    except OSError:
+        argv = []
+    j = jobs_of(argv, os.environ.get("MAKEFLAGS", ""))
+    return 1 if j is None else j
+
+
+def makespan(times, workers):
+    """wall time of independent tasks on `workers` workers, longest first to the least loaded."""
+    load = [0.0] * max(1, min(workers, len(times)))
+    for t in sorted(times, reverse=True):
+        k = load.index(min(load))
+        load[k] += t
+    return max(load) if times else 0.0
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--profile", required=True)
@@ -74,12 +132,16 @@ def main():
     ap.add_argument("--float32", action="store_true", help="frames are stored in single precision")
     ap.add_argument("--overhead", type=float, default=1.0,
                     help="CPU seconds per run besides demrun (jetgen, the sidecar, the analysis share)")
+    ap.add_argument("--jobs", type=int, help="make's -j (0: no limit); default: read from --make-pid")
+    ap.add_argument("--make-pid", type=int, help="the make whose -j the estimate is for (/proc/PID/cmdline)")
+    ap.add_argument("--workers", type=int, help="also the wall time on this many workers (WORKERS=N)")
     ap.add_argument("points", nargs="*")
     args = ap.parse_args()
     dt = 0.02 * contact_time(args.e)
     wanted = set(args.study)
     snapshot = args.snapshot if "snapshot" in wanted else None
     rows = {}
+    run_times = []
     for text in args.points:
         w = text.split()
         if len(w) != 11:
@@ -106,6 +168,7 @@ def main():
             r[1] += 1
             r[2] += gs
             r[3] += gs / rate + args.overhead
+            run_times.append(gs / rate + args.overhead)
             r[4] += frames * per_frame
             r[5] = max(r[5], int(n))
     if not rows:
@@ -118,8 +181,15 @@ def main():
               f" {human_time(r[3]):>8s} CPU, {human_bytes(r[4]):>8s} of trajectories", file=sys.stderr)
         for i in range(5):
             tot[i] += r[i]
-    print(f"  total: {tot[1]} runs, {human_time(tot[3])} CPU: about {human_time(tot[3] / 2)} with -j2 on"
-          f" 2 free cores (a shared machine takes longer); up to {human_bytes(tot[4])} of trajectories (make clean-traj"
+    jobs = args.jobs if args.jobs is not None else (make_jobs(args.make_pid) if args.make_pid else 1)
+    n_jobs = jobs if jobs > 0 else max(1, len(run_times))
+    j_text = f"-j{jobs}" if jobs > 0 else "-j (no limit)"
+    wall = f"about {human_time(makespan(run_times, n_jobs))} with {j_text} on {n_jobs} free core{'' if n_jobs == 1 else 's'}"
+    if args.workers:
+        wall += f", {human_time(makespan(run_times, args.workers))} on {args.workers} workers (WORKERS)"
+    longest = max(run_times, default=0.0)
+    print(f"  total: {tot[1]} runs, {human_time(tot[3])} CPU: {wall} (the longest run {human_time(longest)};"
+          f" a shared machine takes longer); up to {human_bytes(tot[4])} of trajectories (make clean-traj"
           f" frees them). Rates assumed: {args.rate_frictional:.3g} (frictional), {args.rate_frictionless:.3g}"
           f" (frictionless) grain-steps per CPU second (COST_RATE_*)", file=sys.stderr)
 

@@ -50,6 +50,7 @@ granjet_cli_test("drivers" drivers)        # golden and fuzz drivers fail when t
 granjet_cli_test("slurm threads" slurm_threads)  # --threads follows SLURM_CPUS_PER_TASK unless given
 granjet_cli_test("up to date" uptodate)    # a finished study: make -q all true; RUNNER on the heavy steps
 granjet_cli_test("slurm" slurm)            # a one-machine Slurm cluster: srun --exact, one job per run, scancel
+granjet_cli_test("slurm cost" slurm_cost)  # the estimate for make -j and for WORKERS=N workers
 
 add_custom_target(golden-update
   COMMAND ${GRANJET_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/golden/golden.py update
