@@ -24,6 +24,7 @@ cleanup() {
   for p in "${pids[@]}"; do
     for _ in $(seq 50); do kill -0 "$p" 2>/dev/null || break; sleep 0.1; done
     kill -9 "$p" 2>/dev/null
+    wait "$p" 2>/dev/null
   done
   rm -rf "$T"
 }
@@ -51,7 +52,7 @@ print(*[x.getsockname()[1] for x in s])")
 export SLURM_CONF=$T/slurm.conf
 cat >"$SLURM_CONF" <<CONF
 ClusterName=granjet
-SlurmctldHost=$host
+SlurmctldHost=$host(127.0.0.1)
 SlurmctldPort=$port1
 SlurmdPort=$port2
 AuthType=auth/munge
@@ -80,7 +81,7 @@ SchedulerType=sched/backfill
 ReturnToService=2
 KillWait=10
 MailProg=/bin/true
-NodeName=$host CPUs=$cpus State=UNKNOWN
+NodeName=$host NodeAddr=127.0.0.1 CPUs=$cpus State=UNKNOWN
 PartitionName=main Nodes=$host Default=YES MaxTime=INFINITE State=UP
 CONF
 slurmctld -D -c -f "$SLURM_CONF" >"$T/log/slurmctld.out" 2>&1 &
