@@ -51,6 +51,10 @@ granjet_cli_test("targets" targets)        # wallgen --centre, X_built, scatter 
 granjet_cli_test("golden refs" golden_refs)  # golden.py compares references by target, strings by text
 granjet_cli_test("h5dump" h5dump)          # h5dump reads every tool's output (skipped without it)
 granjet_cli_test("paraview" paraview)      # ParaView reads the XDMF sidecar (skipped without pvbatch)
+granjet_cli_test("slurm threads" slurm_threads)  # --threads follows SLURM_CPUS_PER_TASK unless given
+granjet_cli_test("up to date" uptodate)    # a finished study: make -q all true; RUNNER on the heavy steps
+granjet_cli_test("slurm" slurm)            # a one-machine Slurm cluster: srun --exact, one job per run, scancel
+granjet_cli_test("slurm cost" slurm_cost)  # the estimate for make -j and for WORKERS=N workers
 
 add_custom_target(golden-update
   COMMAND ${GRANJET_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/golden/golden.py update
