@@ -7,7 +7,9 @@
 #             targets of different D_tar differ (at X = 0.5 three particles, at 0.75 twelve)
 #   fine      wallgen --spacing 0.5: a denser, smoother target of the same D_tar
 #   margin15  demrun --margin-r 15 (grains collected 15 d beyond the rim instead of 5 d), X = 0.5, 2
-#   margin45  demrun --margin-r 45, X = 0.5, 2
+#   margin45  demrun --margin-r 45, X = 0.5, 2 (the floor stays 5 d below the target)
+#   far15     demrun --margin-r 15 --margin-z 15, X = 0.5, 1, 2, 4
+#   far45     demrun --margin-r 45 --margin-z 45, X = 0.5, 1, 2, 4
 # Each variant point gets OUT_DIR/<variant>/X<X>/{wall.h5,traj-K.h5,scatter.h5,scatter-position.h5};
 # OUT_DIR/psi0_variants.tsv has one row per point (psi0 from velocities and from positions, both
 # X), and OUT_DIR/fit-<variant>-{nominal,built}.psi0.h5 the fits of the complete variants.
@@ -34,6 +36,8 @@ variants=(
   "fine|$X_ALL|--spacing 0.5|"
   "margin15|0.5 2||--margin-r 15"
   "margin45|0.5 2||--margin-r 45"
+  "far15|0.5 1 2 4||--margin-r 15 --margin-z 15"
+  "far45|0.5 1 2 4||--margin-r 45 --margin-z 45"
 )
 
 jobs_file=$out/jobs.txt
@@ -83,6 +87,15 @@ for name in published hollow fine; do
     # shellcheck disable=SC2086
     "$BIN/fitkin" psi0 $files --x $xm -o "$out/fit-$name-$xm.psi0.h5" > /dev/null
   done
+done
+# psi0 from positions, at the zone of the published runs (5 d) and at 15 d and 45 d
+files=$(for x in $X_ALL; do printf '%s ' "$out/published/X$x/scatter-position.h5"; done)
+# shellcheck disable=SC2086
+"$BIN/fitkin" psi0 $files -o "$out/fit-published-position.psi0.h5" > /dev/null
+for name in far15 far45; do
+  files=$(for x in 0.5 1 2 4; do printf '%s ' "$out/$name/X$x/scatter-position.h5"; done)
+  # shellcheck disable=SC2086
+  "$BIN/fitkin" psi0 $files -o "$out/fit-$name-position.psi0.h5" > /dev/null
 done
 
 "$PYTHON" - "$out" <<'EOF'
