@@ -3,6 +3,7 @@
 #include <catch2/catch.hpp>
 
 #include <cmath>
+#include <vector>
 
 #include "dem/simulation.hpp"
 
@@ -37,37 +38,65 @@ gj::ParticleSet two_grains(const Vector3d& x1, const Vector3d& v1, const Vector3
 
 struct Collision {
   double e_n;          // -g_n after / g_n before
-  double t_c;          // time in contact
+  double t_c;          // time in contact, its ends interpolated between steps
   Vector3d impulse;    // on grain 0
   Vector3d w0, w1;     // spins after
   Vector3d v0, v1;
+  Vector3d l_before, l_after;  // angular momentum of the relative motion, (x0 - x1) x (v0 - v1)
   double ke_before, ke_after;
 };
 
+// The analytic damped linear oscillator of a head-on contact (docs/MODEL.md, "Contact law"),
+// written here from k_n, eta_n and the reduced mass m/2, not taken from the code:
+//   m_eff delta'' = -k_n delta - eta_n delta',  gamma = eta_n / (2 m_eff),
+//   t_c = pi / sqrt(k_n/m_eff - gamma^2),  e = exp(-gamma t_c).
+struct Oscillator {
+  double e, t_c;
+};
+Oscillator analytic_head_on(double kn, double eta_n) {
+  const double m_eff = 0.5;
+  const double gamma = eta_n / (2 * m_eff);
+  const double t_c = kPi / std::sqrt(kn / m_eff - gamma * gamma);
+  return {std::exp(-gamma * t_c), t_c};
+}
+
 // Grain 0 at the origin moving +x, grain 1 ahead of it at impact parameter b (in d) moving -x:
-// relative velocity (1, u_t, 0) (on 0 minus on 1). Runs until they separate.
+// relative velocity (1, u_t, 0) (on 0 minus on 1). Runs until they separate, and two steps more
+// (AB2's next step still applies -1/2 dt of the last contact acceleration).
 Collision collide(const DemParams::Resolved& p, double b, double u_t = 0.0) {
   const Vector3d g(1, u_t, 0);
   const Vector3d x1(std::sqrt(1 - b * b) + 1e-9 + 2 * p.dt, b, 0);
   Simulation sim(p, two_grains(Vector3d::Zero(), 0.5 * g, x1, -0.5 * g), std::nullopt, Zone{});
   Collision c{};
   c.ke_before = sim.grain_kinetic_energy();
+  auto rel_l = [&] {
+    const auto& s = sim.system();
+    return Vector3d((s.x.col(0) - s.x.col(1)).cross(s.v.col(0) - s.v.col(1)));
+  };
+  c.l_before = rel_l();
   const Vector3d p0 = sim.system().v.col(0);
+  auto overlap = [&] { return 1.0 - (sim.system().x.col(0) - sim.system().x.col(1)).norm(); };
   double t_on = -1, t_off = -1;
   Vector3d n_on = Vector3d::Zero();
   const int max_steps = static_cast<int>(50 * p.t_c / p.dt) + 100;
   for (int k = 0; k < max_steps && t_off < 0; ++k) {
     const Vector3d n_before = (sim.system().x.col(0) - sim.system().x.col(1)).normalized();
+    const double d0 = overlap(), t0 = sim.system().time;
     sim.step();
-    const bool touching = sim.system().contacts > 0;
-    if (touching && t_on < 0) {
-      t_on = sim.system().time - p.dt;  // contact began within the last step
+    const double d1 = overlap();
+    // The overlap's sign changes, interpolated linearly within the step: the contact's ends
+    // to O(dt^2), not to a whole step.
+    if (t_on < 0 && d0 <= 0 && d1 > 0) {
+      t_on = t0 + p.dt * (-d0) / (d1 - d0);
       n_on = n_before;
     }
-    if (!touching && t_on >= 0) t_off = sim.system().time - p.dt;
+    if (t_on >= 0 && d0 > 0 && d1 <= 0) t_off = t0 + p.dt * d0 / (d0 - d1);
   }
   REQUIRE(t_on >= 0);
   REQUIRE(t_off >= 0);
+  sim.step();
+  sim.step();
+  REQUIRE(sim.system().contacts == 0);
   const auto& s = sim.system();
   const Vector3d n = (s.x.col(0) - s.x.col(1)).normalized();
   c.e_n = -(s.v.col(0) - s.v.col(1)).dot(n) / g.dot(n_on);
@@ -79,6 +108,7 @@ Collision collide(const DemParams::Resolved& p, double b, double u_t = 0.0) {
     c.w0 = s.w.col(0);
     c.w1 = s.w.col(1);
   }
+  c.l_after = rel_l();
   c.ke_after = sim.grain_kinetic_energy();
   return c;
 }
@@ -91,21 +121,52 @@ TEST_CASE("default contact law: e = 0.75 and t_c = 0.10 d/u0 (analytic, m_eff = 
   CHECK(restitution(p.kn, eta_for_restitution(p.kn, 0.6)) == Approx(0.6).epsilon(1e-12));
 }
 
-TEST_CASE("head-on collision reproduces e and t_c, converging as dt shrinks", "[physics][collision]") {
+TEST_CASE("head-on collision reproduces the analytic e and t_c, extrapolated in dt", "[physics][collision]") {
   const auto ref = params();
-  double prev_err = 1;
-  for (double frac : {0.04, 0.02, 0.01}) {
-    const double dt = frac * ref.t_c;
-    const auto c = collide(params(0.0, dt), 0.0);
-    INFO("dt = " << frac << " t_c: e = " << c.e_n << ", t_c = " << c.t_c);
-    // Contact start and end are seen at step boundaries: t_c is known to within dt.
-    CHECK(std::abs(c.t_c - ref.t_c) <= dt * 1.0001);
-    // The restitution error of a second-order scheme with a kink at contact: O(dt/t_c)^2 is not
-    // guaranteed, O(dt/t_c) is; each dt must stay within 2 dt/t_c and the error must shrink.
-    const double err = std::abs(c.e_n - ref.e);
-    CHECK(err < 2 * frac);
-    CHECK(err < prev_err);
-    prev_err = err;
+  REQUIRE(ref.kn == 498.0);  // docs/MODEL.md's defaults, the inputs of the analytic formulas
+  REQUIRE(ref.eta_n == 2.88);
+  const auto exact = analytic_head_on(ref.kn, ref.eta_n);
+  std::vector<double> e, tc;
+  const std::vector<double> fracs = {0.02, 0.01, 0.005};
+  for (double frac : fracs) {
+    const auto c = collide(params(0.0, frac * exact.t_c), 0.0);
+    e.push_back(c.e_n);
+    tc.push_back(c.t_c);
+  }
+  // Richardson: e(h) = e0 + a h + b h^2 (the first-order part from the kinks where the contact
+  // starts and ends within a step): the halvings give e0 to O(h^3).
+  auto extrapolate = [](const std::vector<double>& y) {
+    const double r1 = 2 * y[1] - y[0], r2 = 2 * y[2] - y[1];
+    return (4 * r2 - r1) / 3;
+  };
+  const double e0 = extrapolate(e), tc0 = extrapolate(tc);
+  INFO("analytic e = " << exact.e << ", t_c = " << exact.t_c);
+  INFO("e at dt/t_c = 0.02, 0.01, 0.005: " << e[0] << " " << e[1] << " " << e[2] << " -> " << e0);
+  INFO("t_c at dt/t_c = 0.02, 0.01, 0.005: " << tc[0] << " " << tc[1] << " " << tc[2] << " -> " << tc0);
+  // (measured: e0 within 4e-5 of the analytic e, t_c within 3e-6 of t_c; a dashpot 5 % off moves
+  // e by 0.013 and t_c by 4e-4 of itself)
+  CHECK(e0 == Approx(exact.e).margin(2e-4));
+  CHECK(tc0 == Approx(exact.t_c).margin(1e-4 * exact.t_c));
+  // Each step size alone: the interpolated contact time within a fifth of a step (measured:
+  // 0.09, 0.04 and 0.02 of a step, shrinking as dt^2).
+  for (std::size_t k = 0; k < fracs.size(); ++k) CHECK(std::abs(tc[k] - exact.t_c) < 0.2 * fracs[k] * exact.t_c);
+}
+
+TEST_CASE("frictionless oblique impacts: normal restitution as head-on, angular momentum kept", "[physics][collision]") {
+  // At mu = 0 the force is central: the relative motion keeps its angular momentum (x0 - x1) x g
+  // (AB2 keeps it to 3e-9 here), and the normal motion is the head-on
+  // oscillator, perturbed only by the centrifugal term g_t^2/d against k_n delta/m_eff (1e-4
+  // of it at g_t = 0.1 u0).
+  const auto ref = params();
+  const auto exact = analytic_head_on(ref.kn, ref.eta_n);
+  const auto head_on = collide(params(0.0, 0.005 * exact.t_c), 0.0);
+  for (double b : {0.05, 0.1}) {
+    const auto c = collide(params(0.0, 0.005 * exact.t_c), b);
+    INFO("b = " << b << ": e_n = " << c.e_n << " (head-on " << head_on.e_n << "), L " << c.l_before.z() << " -> "
+                << c.l_after.z() << " (change " << c.l_after.z() - c.l_before.z() << ")");
+    CHECK(c.e_n == Approx(head_on.e_n).margin(5e-5));  // (measured: 3e-6 and 1.1e-5, as b^2)
+    CHECK(std::abs(c.l_after.z() - c.l_before.z()) < 1e-7 * std::abs(c.l_before.z()));  // (measured 3e-9)
+    CHECK(c.l_after.head<2>().norm() < 1e-15);
   }
 }
 
@@ -146,7 +207,9 @@ TEST_CASE("sliding oblique collision: tangential impulse = mu x normal impulse, 
   const auto& s = sim.system();
   // Spin: w = integral of the torque / I, the same on both grains. AB2's weights telescope to
   // sum(tau) dt + (dt/2)(tau_last - tau_first) (its Euler start and its last step): exactly that.
-  const Vector3d ab2 = (ang + 0.5 * p.dt * (last - first)) / kInertia;
+  // I = (2/5) m (d/2)^2 of a solid sphere, written here rather than taken from the code.
+  const double inertia = 0.4 * 1.0 * 0.25;
+  const Vector3d ab2 = (ang + 0.5 * p.dt * (last - first)) / inertia;
   CHECK((s.w.col(0) - w_start - ab2).norm() < 1e-9 * ab2.norm());
   CHECK((s.w.col(1) - s.w.col(0)).norm() < 1e-12);
   // Torque direction: -(d/2) n x F_t with F_t opposing the slip (+y): w_z < 0 for both grains.

@@ -2,9 +2,12 @@
 // the build has AVX2) gives bitwise what it gives on Eigen's Vector3d, in every branch: new and
 // old springs, sticking and slipping, the frictionless law, clipped and unclipped normals; so do
 // the wall's tether and link. The physics of the law itself is tested against analytic collisions
-// in tests/physics.
+// in tests/physics; here the law is also checked, contact by contact, against the formulas of
+// docs/MODEL.md written out again in this file.
 #include <catch2/catch.hpp>
 
+#include <algorithm>
+#include <cmath>
 #include <cstring>
 #include <random>
 
@@ -59,6 +62,40 @@ void compare(const Law& law, std::uint64_t seed, int& slips) {
   }
 }
 
+
+// docs/MODEL.md's contact law written out again, independently of dem/kernels.hpp:
+//   n = r_ij/|r_ij|, delta = d - |r_ij|, F_n = k_n delta - eta_n (g.n) (max(F_n, 0) if clipped),
+//   g_t = g - (g.n) n - (d/2)(w_i + w_j) x n,
+//   spring: projected on the tangent plane, rescaled to its old length, then += g_t dt,
+//   F~_t = -k_t spring - eta_t g_t, capped at mu max(F_n, 0) (the spring then holds the cap:
+//   spring = -(F_t + eta_t g_t)/k_t), torque on i -(d/2) n x F_t.
+struct Reference {
+  double kn, eta_n, kt, eta_t, mu;
+  bool clip;
+  struct Out {
+    Vec3 force, torque;
+  };
+  Out operator()(const Vec3& r_ij, const Vec3& g, const Vec3& w_sum, Vec3& spring, double dt, double d) const {
+    const double r = std::sqrt(r_ij.x() * r_ij.x() + r_ij.y() * r_ij.y() + r_ij.z() * r_ij.z());
+    const Vec3 n = r_ij / r;
+    const double g_n = g.dot(n);
+    double f_n = kn * (d - r) - eta_n * g_n;
+    if (clip && f_n < 0) f_n = 0;
+    const Vec3 g_t = g - g_n * n - (d / 2) * w_sum.cross(n);
+    const double old_len = spring.norm();
+    Vec3 s = spring - spring.dot(n) * n;
+    if (s.norm() > 0) s *= old_len / s.norm();
+    s += g_t * dt;
+    Vec3 f_t = -kt * s - eta_t * g_t;
+    const double limit = mu * (f_n > 0 ? f_n : 0.0);
+    if (f_t.norm() > limit) {
+      f_t = f_t.norm() > 0 ? Vec3(limit * f_t / f_t.norm()) : Vec3::Zero();
+      s = -(f_t + eta_t * g_t) / kt;
+    }
+    spring = s;
+    return {f_n * n + f_t, -(d / 2) * n.cross(f_t)};
+  }
+};
 }  // namespace
 
 TEST_CASE("the contact law on the pair loop's vectors is bitwise the law on Eigen vectors", "[kernels]") {
@@ -101,4 +138,56 @@ TEST_CASE("the contact law on the pair loop's vectors is bitwise the law on Eige
     REQUIRE(same_bits(Vec3(a - 0.5 * b), ap - 0.5 * bp));
     REQUIRE(same_bits(Vec3(-(a + b) / 3.0), -(ap + bp) / 3.0));
   }
+}
+
+TEST_CASE("the contact law gives docs/MODEL.md's forces, torques and springs, contact by contact", "[kernels]") {
+  // Random contacts (approaching and separating, sticking and slipping, F_n of both signs),
+  // each followed over five steps with its spring carried from step to step, on the law as
+  // the engine compiles it (Eigen vectors) and on Reference: the same to round-off.
+  using Frictional = gj::dem::ContactLaw<gj::dem::NormalHooke<false>, gj::dem::CundallStrack>;
+  using Clipped = gj::dem::ContactLaw<gj::dem::NormalHooke<true>, gj::dem::CundallStrack>;
+  const double kn = 498.0, eta_n = 2.88, kt = 99.6, eta_t = 1.44, dt = 0.002;
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> u(-1, 1), gap(0.0, 0.05);
+  int slipping = 0, sticking = 0, pulling = 0;
+  for (const bool clip : {false, true})
+    for (const double mu : {0.2, 1.0}) {
+      const Reference ref{kn, eta_n, kt, eta_t, mu, clip};
+      const Frictional law{{kn, eta_n}, {kt, eta_t, mu}};
+      const Clipped clipped{{kn, eta_n}, {kt, eta_t, mu}};
+      for (int c = 0; c < 4000; ++c) {
+        Vec3 dir(u(rng), u(rng), u(rng));
+        if (dir.squaredNorm() < 1e-6) continue;
+        const Vec3 v_ij(u(rng), u(rng), u(rng)), w_sum = 2 * Vec3(u(rng), u(rng), u(rng));
+        const Vec3 turn = 0.05 * Vec3(u(rng), u(rng), u(rng));  // the normal turns from step to step
+        // a spring with a component along the normal (the contact has turned since it was set)
+        Vec3 s_code = c % 4 == 0 ? Vec3::Zero() : Vec3(0.02 * Vec3(u(rng), u(rng), u(rng)));
+        Vec3 s_ref = s_code;
+        const double depth = gap(rng);
+        for (int step = 0; step < 5; ++step) {
+          const Vec3 r_ij = (dir + step * turn).normalized() * (1.0 - depth);
+          const double r2 = r_ij.squaredNorm();
+          const auto got = clip ? clipped(r_ij, r2, v_ij, w_sum, &s_code, dt) : law(r_ij, r2, v_ij, w_sum, &s_code, dt);
+          const auto want = ref(r_ij, v_ij, w_sum, s_ref, dt, 1.0);
+          INFO("contact " << c << ", step " << step << ", mu = " << mu << (clip ? ", clipped" : ""));
+          const double scale = 1 + want.force.norm();
+          REQUIRE((got.force - want.force).norm() < 1e-12 * scale);
+          REQUIRE((got.torque - want.torque).norm() < 1e-12 * scale);
+          REQUIRE((s_code - s_ref).norm() < 1e-12 * (1 + s_ref.norm()));
+          REQUIRE(got.overlap == Approx(depth).margin(1e-15));
+          const Vec3 n = r_ij.normalized();
+          const double f_n = got.force.dot(n);
+          const double f_t = (got.force - f_n * n).norm();
+          if (f_n < 0) ++pulling;
+          if (f_n > 0 && f_t > 0 && std::abs(f_t - mu * f_n) < 1e-9 * f_n) ++slipping;
+          else if (f_n > 0 && f_t < mu * f_n * (1 - 1e-6)) ++sticking;
+        }
+      }
+    }
+  // Every branch was met many times: slipping at the cap, sticking below it, and F_n < 0
+  // (where the cap is zero: mu max(F_n, 0), not mu |F_n|).
+  INFO(slipping << " slipping, " << sticking << " sticking, " << pulling << " with F_n < 0");
+  CHECK(slipping > 1000);
+  CHECK(sticking > 1000);
+  CHECK(pulling > 500);
 }
