@@ -6,13 +6,13 @@
 #include <cmath>
 #include <set>
 #include <utility>
+#include <vector>
 
 #ifdef _OPENMP
 #include <omp.h>
 #endif
 
 #include "core/random.hpp"
-#include "dem/kernels.hpp"
 #include "dem/neighbor.hpp"
 #include "dem/simulation.hpp"
 #include "scene/jet.hpp"
@@ -113,24 +113,33 @@ TEST_CASE("grain-wall oblique impacts from 0 to 89 degrees never gain kinetic en
     }
 }
 
-TEST_CASE("a jet on the target: nothing passes through, every grain counted once, wall back at its anchors",
-          "[physics][jet]") {
+namespace {
+// One jet (D 5 d, L 30 d, f = 0.9, mu = 0.2) on an 11 d target, run to t = 60: what the
+// physics and the bookkeeping of each run must satisfy, whatever the chaos of the flow.
+struct JetRun {
+  Eigen::Index n = 0, scattered = 0, in_flight = 0;
+  bool once_each = false, states_match = false;
+  double closest_wall = 1e9;  // least grain-wall centre distance over the target, rim excluded
+  double lowest = 1e9;        // least grain centre height there
+  double displaced = 0;       // the wall's largest distance from its anchors at the end
+};
+JetRun jet_on_target(std::uint64_t seed) {
   gj::scene::JetSpec js;
   js.diameter = 5;
   js.length = 30;
   js.fill = 0.9;
-  js.seed = 5;
+  js.seed = seed;
   const auto jet = gj::scene::build_jet(js);
   gj::scene::WallSpec ws;
   ws.diameter = 11;
   const auto wall = gj::scene::build_wall(ws);
   const double r_tar = 5.5;
   Simulation sim(params(0.2), jet.grains, wall_input(wall), Zone{r_tar + 5, -5});
-  const Eigen::Index n = jet.grains.size();
-  REQUIRE(n > 500);
+  JetRun out;
+  out.n = jet.grains.size();
+  const Eigen::Index n = out.n;
   std::set<std::int64_t> ids;
   std::int64_t records = 0;
-  double lowest_inside = 1e9;
   while (sim.system().time < 60 && sim.in_flight() > 0) {
     sim.step();
     for (const auto& r : sim.take_scattered()) {
@@ -140,18 +149,58 @@ TEST_CASE("a jet on the target: nothing passes through, every grain counted once
     const auto& s = sim.system();
     if (s.step % 20 == 0)
       for (Eigen::Index i = 0; i < n; ++i)
-        if (s.active[i] && s.x.col(i).head<2>().norm() < r_tar - 1) lowest_inside = std::min(lowest_inside, s.x(2, i));
+        if (s.active[i] && s.x.col(i).head<2>().norm() < r_tar - 1) {
+          out.lowest = std::min(out.lowest, s.x(2, i));
+          for (Eigen::Index q = n; q < s.size(); ++q) out.closest_wall = std::min(out.closest_wall, (s.x.col(i) - s.x.col(q)).norm());
+        }
   }
   const auto& s = sim.system();
-  CHECK(lowest_inside > 0.0);  // a grain centre inside the rim never sinks below the target surface
-  CHECK(records == static_cast<std::int64_t>(ids.size()));  // scattered once each
-  CHECK(static_cast<Eigen::Index>(ids.size()) + sim.in_flight() == n);
-  for (Eigen::Index i = 0; i < n; ++i) CHECK(s.state[i] == (ids.count(i) ? 1 : 0));
-  CHECK(ids.size() > 0.8 * n);
-  // Ring-down: with the grains gone or at rest, the tethers bring the wall back to its anchors.
-  const double displaced = (s.x.rightCols(s.n_wall) - s.wall.anchor).colwise().norm().maxCoeff();
-  INFO("largest wall displacement " << displaced << " d with " << sim.in_flight() << " grains left");
-  CHECK(displaced < 0.02);
+  out.scattered = static_cast<Eigen::Index>(ids.size());
+  out.in_flight = sim.in_flight();
+  out.once_each = records == static_cast<std::int64_t>(ids.size());
+  out.states_match = true;
+  for (Eigen::Index i = 0; i < n; ++i) out.states_match = out.states_match && s.state[i] == (ids.count(i) ? 1 : 0);
+  out.displaced = (s.x.rightCols(s.n_wall) - s.wall.anchor).colwise().norm().maxCoeff();
+  return out;
+}
+}  // namespace
+
+TEST_CASE("a jet on the target: nothing passes through, every grain counted once, wall back at its anchors",
+          "[physics][jet]") {
+  // The largest overlap of one grain arriving at u0 on a wall particle (reduced mass m/2, no
+  // dashpot): u0 sqrt(m_eff / k_n) = 0.032 d; the crystal behind it pushes a little further.
+  const double delta_impact = std::sqrt(0.5 / 498.0);
+  std::vector<double> fraction;
+  for (const std::uint64_t seed : {5, 6, 7, 8, 9, 10}) {
+    const auto r = jet_on_target(seed);
+    INFO("seed " << seed << ": " << r.scattered << " of " << r.n << " scattered, closest grain-wall distance "
+                 << r.closest_wall << ", lowest centre " << r.lowest << ", wall displaced " << r.displaced);
+    REQUIRE(r.n > 500);
+    CHECK(r.once_each);  // scattered once each
+    CHECK(r.scattered + r.in_flight == r.n);
+    CHECK(r.states_match);
+    // Nothing sinks into the target: over it, no grain comes closer to a wall particle than
+    // d - 1.2 delta_impact (measured: 0.9673 d on every seed, an overlap of 1.03 delta_impact,
+    // set by the jet's first layer arriving on the target). The wall itself
+    // sags on its soft tethers (k_p = 10, against k_n = 498), so the grains' centres go down with
+    // it, to 0.08 d measured: still above the target's surface.
+    CHECK(r.closest_wall > 1 - 1.2 * delta_impact);
+    CHECK(r.lowest > 0.0);
+    // Ring-down: with the grains gone or at rest, the tethers bring the wall back to its anchors
+    // (measured: 8e-5 to 3.3e-3 d).
+    CHECK(r.displaced < 0.02);
+    fraction.push_back(static_cast<double>(r.scattered) / static_cast<double>(r.n));
+  }
+  double mean = 0, var = 0;
+  for (double f : fraction) mean += f / fraction.size();
+  for (double f : fraction) var += (f - mean) * (f - mean) / (fraction.size() - 1);
+  const double se = std::sqrt(var / fraction.size());
+  // Most of the jet has left by t = 60, however the flow's chaos falls: the scattered fraction
+  // varies from seed to seed (measured 0.802 to 0.809, mean 0.806, s.e. 0.001 over six seeds),
+  // so the test bounds the mean, 4 s.e. below it, not one run's count.
+  INFO("scattered fractions: mean " << mean << ", s.e. " << se << " over " << fraction.size() << " seeds");
+  CHECK(mean - 4 * se > 0.78);
+  CHECK(se < 0.01);
 }
 
 TEST_CASE("the pair pass gives each grain the law summed over its contacts, found by brute force", "[physics][pairs]") {
@@ -173,23 +222,43 @@ TEST_CASE("the pair pass gives each grain the law summed over its contacts, foun
       (*grains.angular_velocity)(c, i) = 2 * rng.uniform() - 1;
     }
   const auto p = params(0.3, false);
-  const ContactLaw<NormalHooke<false>, CundallStrack> law{{p.kn, p.eta_n}, {p.kt, p.eta_t, p.mu}};
+  // docs/MODEL.md's law for a new contact (zero spring), written here rather than taken from
+  // dem/kernels.hpp: F_n = k_n delta - eta_n g.n; the spring takes g_t dt in the step, so
+  // F~_t = -(k_t dt + eta_t) g_t, capped at mu max(F_n, 0); torque on i and j -(d/2) n x F_t.
+  REQUIRE(p.kn == 498.0);
+  REQUIRE(p.kt == Approx(0.2 * 498.0).epsilon(1e-15));
+  REQUIRE(p.eta_t == Approx(0.5 * p.eta_n).epsilon(1e-15));
+  auto law = [&](const Vector3d& r_ij, const Vector3d& g, const Vector3d& w_sum, Vector3d& force, Vector3d& torque) {
+    const double r = r_ij.norm();
+    const Vector3d u = r_ij / r;
+    const double f_n = p.kn * (1.0 - r) - p.eta_n * g.dot(u);
+    const Vector3d g_t = g - g.dot(u) * u - 0.5 * w_sum.cross(u);
+    Vector3d f_t = -(p.kt * p.dt + p.eta_t) * g_t;
+    const double cap = p.mu * std::max(f_n, 0.0);
+    if (f_t.norm() > cap) f_t *= cap / f_t.norm();
+    force = f_n * u + f_t;
+    torque = -0.5 * u.cross(f_t);
+  };
   Eigen::Matrix3Xd f = Eigen::Matrix3Xd::Zero(3, n), t = Eigen::Matrix3Xd::Zero(3, n);
-  std::int64_t contacts = 0;
+  std::int64_t contacts = 0, pulling = 0;
   for (int i = 0; i < n; ++i)
     for (int j = i + 1; j < n; ++j) {
       const Vector3d r_ij = grains.position.col(i) - grains.position.col(j);
       const double r2 = r_ij.squaredNorm();
       if (!(r2 < 1.0 - 2e-12)) continue;
-      Vector3d spring = Vector3d::Zero();
       const Vector3d w_sum = grains.angular_velocity->col(i) + grains.angular_velocity->col(j);
-      const auto c = law(r_ij, r2, Vector3d(grains.velocity.col(i) - grains.velocity.col(j)), w_sum, &spring, p.dt);
-      f.col(i) += c.force;
-      f.col(j) -= c.force;
-      t.col(i) += c.torque;
-      t.col(j) += c.torque;
+      Vector3d fc, tc;
+      law(r_ij, Vector3d(grains.velocity.col(i) - grains.velocity.col(j)), w_sum, fc, tc);
+      f.col(i) += fc;
+      f.col(j) -= fc;
+      t.col(i) += tc;
+      t.col(j) += tc;
       ++contacts;
+      if (p.kn * (1.0 - std::sqrt(r2)) < p.eta_n * r_ij.dot(grains.velocity.col(i) - grains.velocity.col(j)) / std::sqrt(r2))
+        ++pulling;
     }
+  // Contacts with F_n < 0 are among them (the cap is then zero: mu max(F_n, 0)).
+  REQUIRE(pulling > 10);
   REQUIRE(contacts > n);
   const double scale = f.colwise().norm().maxCoeff();
 #ifdef _OPENMP
@@ -214,10 +283,14 @@ TEST_CASE("the pair pass gives each grain the law summed over its contacts, foun
       CHECK(s.gathered > 0);
     CHECK(s.contacts == contacts);
     CHECK(static_cast<std::int64_t>(std::count(s.touching.begin(), s.touching.end(), 1)) == contacts);
-    // (the sums are added in another order here: round-off only, 1.2e-16 and 9e-19 of the
-    // largest force as measured; a missed or extra contact also changes the counts above)
-    CHECK((s.a.leftCols(n) * kMass - f).cwiseAbs().maxCoeff() < 1e-14 * scale);
-    CHECK((s.alpha.leftCols(n) * kInertia - t).cwiseAbs().maxCoeff() < 1e-14 * scale);
+    // (the sums are added in another order and the law written another way here: round-off
+    // only; a missed or extra contact also changes the counts above). m = 1 and
+    // I = (2/5) m (d/2)^2 = 0.1 of a solid sphere, written here rather than taken from the code.
+    const double mass = 1.0, inertia = 0.4 * 0.25;
+    INFO("largest differences " << (s.a.leftCols(n) * mass - f).cwiseAbs().maxCoeff() / scale << " (force), "
+                                << (s.alpha.leftCols(n) * inertia - t).cwiseAbs().maxCoeff() / scale << " (torque) of the largest force");
+    CHECK((s.a.leftCols(n) * mass - f).cwiseAbs().maxCoeff() < 1e-14 * scale);
+    CHECK((s.alpha.leftCols(n) * inertia - t).cwiseAbs().maxCoeff() < 1e-14 * scale);
   }
 }
 
