@@ -2,7 +2,9 @@
 """Mutation check of the test suite: does each deliberate bug make a test fail?
 
 Each mutation of tests/mutate/mutations.txt is applied, one at a time, to a scratch copy of the
-tracked source tree (WORK/src, never the checkout itself), built in WORK/build, and the fast tests
+tracked source tree (WORK/src, never the checkout itself), built in WORK/src/build (the
+sources at the same relative paths as from the checkout's build/, which ccache's
+CCACHE_BASEDIR can share objects across), and the fast tests
 (ctest -LE '^stability-long$') are run there. Each mutation is then
 
   caught       a unit, physics, stability, cli or fuzz test fails
@@ -104,8 +106,8 @@ def build(src, bld, jobs, log):
     return run(["cmake", "--build", bld, "-j", str(jobs)], ROOT, log) == 0
 
 
-FAILED = re.compile(r"^\s*\d+\s+-\s+(.*?)\s+\((Failed|Timeout|SEGFAULT|Subprocess aborted|Exception|"
-                    r"Not Run|Child aborted|.*?)\)\s*$")
+# "  12 - physics: a name (with parentheses) (Failed)": the last parenthesised word is the status.
+FAILED = re.compile(r"^\s*\d+\s+-\s+(.*)\s+\(([^()]*)\)\s*$")
 
 
 def run_tests(bld, jobs, log):
@@ -143,7 +145,7 @@ def classify(failed):
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--work", default=os.path.join(ROOT, "build-mutate"),
-                    help="scratch folder: WORK/src (the copied tree), WORK/build, WORK/NAME.log")
+                    help="scratch folder: WORK/src (the copied tree), WORK/src/build, WORK/NAME.log")
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--list", default=os.path.join(ROOT, "tests", "mutate", "mutations.txt"))
     ap.add_argument("--only", default="", help="comma-separated mutation names (default: all)")
@@ -159,7 +161,8 @@ def main():
             sys.exit(f"mutate: no mutation named {', '.join(unknown)} in {args.list}")
         muts = [m for m in muts if m["name"] in wanted]
     work = os.path.abspath(args.work)
-    src, bld = os.path.join(work, "src"), os.path.join(work, "build")
+    src = os.path.join(work, "src")
+    bld = os.path.join(src, "build")
     os.makedirs(src, exist_ok=True)
     sync_tree(src)
     # Every mutation must apply to the pristine tree before any is run.
