@@ -15,15 +15,16 @@ const std::set<std::string> kResumable = {"--resume", "--t-end",    "--checkpoin
 int main(int argc, char** argv) {
   gj::dem::RunOptions o;
   double eta_n = 0, e = 0, kt = 0, eta_t = 0, eta_p = 0, dt = 0, t_end = 0, ck_dt = 0, zone = 0;
-  std::string integrator = "ab2";
+  std::string integrator = "ab2", tangential;
   std::vector<double> gravity;
   CLI::Option *o_eta_n = nullptr, *o_e = nullptr, *o_kt = nullptr, *o_eta_t = nullptr,
               *o_eta_p = nullptr, *o_dt = nullptr, *o_t_end = nullptr, *o_ck_dt = nullptr,
-              *o_zone = nullptr, *o_gravity = nullptr, *o_threads = nullptr;
+              *o_zone = nullptr, *o_gravity = nullptr, *o_threads = nullptr, *o_tangential = nullptr;
   const gj::cli::ToolInfo info{
       "demrun",
       "Run the discrete-element simulation of a jet hitting a target: Hookean spring-dashpot "
-      "normal contacts (unclipped), Cundall-Strack friction with spin when --mu > 0, tethered "
+      "normal contacts (unclipped; --normal hertz: Hertzian), Cundall-Strack friction with spin "
+      "when --mu > 0 (Mindlin with hertz), tethered "
       "and linked wall particles, second-order Adams-Bashforth (or velocity Verlet). Grains "
       "that leave the interaction zone (R_tar + --margin-r from the axis, or below -margin-z) "
       "are recorded in /scattered and leave the run. Units: d, m, u0; defaults of docs/MODEL.md.",
@@ -40,6 +41,14 @@ int main(int argc, char** argv) {
     app.add_option("--frame-dt", o.frame_dt, "time between frames [d/u0]")->check(positive())->capture_default_str();
     o_dt = app.add_option("--dt", dt, "time step [d/u0] (default 0.02 t_c; refused above the stability bound)")
                ->check(positive());
+    app.add_option("--normal", o.params.normal,
+                   "normal contact law: hooke (spring-dashpot) or hertz (the same times sqrt(delta R_eff), "
+                   "LAMMPS gran/hertz/history)")
+        ->check(CLI::IsMember({"hooke", "hertz"}))->capture_default_str();
+    o_tangential = app.add_option("--tangential", tangential,
+                                  "tangential law: none, cundall-strack (with hooke) or mindlin (with hertz); "
+                                  "default the normal law's own; --mu 0 always means none")
+                       ->check(CLI::IsMember({"none", "cundall-strack", "mindlin"}));
     app.add_option("--mu", o.params.mu, "Coulomb friction coefficient (0: frictionless, no spin)")
         ->check(in_range(0, 10))->capture_default_str();
     o_e = app.add_option("--e", e, "normal restitution coefficient (sets eta_n)")->check(above(0, 1));
@@ -91,6 +100,7 @@ int main(int argc, char** argv) {
           throw gj::UsageError(opt->get_name() + " cannot change on --resume (the run goes on with its "
                                "checkpoint's scene and parameters)");
     if (o_e->count()) o.params.e = e;
+    if (o_tangential->count()) o.params.tangential = tangential;
     if (o_eta_n->count()) o.params.eta_n = eta_n;
     if (o_kt->count()) o.params.kt = kt;
     if (o_eta_t->count()) o.params.eta_t = eta_t;

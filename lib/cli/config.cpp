@@ -55,7 +55,8 @@ const std::vector<KeyRule>& rules_of(const std::string& tool) {
         {R::derived, "t_c", ""}, {R::derived, "dt_max", ""}, {R::derived, "dt_rule", ""},
         {R::derived, "frame_every", ""}, {R::derived, "mass", ""},
         {R::derived, "particle_diameter", ""}, {R::derived, "moment_of_inertia", ""},
-        {R::derived, "resumed_from", ""}, {R::derived, "resumed_at_step", ""}}},
+        {R::derived, "resumed_from", ""}, {R::derived, "resumed_at_step", ""},
+        {R::derived, "contact_speed", ""}, {R::derived, "dt_overlap", ""}}},  // (a law that is not linear)
       {"meshstats",
        {{R::derived, "window", ""}, {R::derived, "dr", ""}, {R::derived, "seeds", ""},
         {R::derived, "frames", ""}, {R::derived, "jet_seeds", ""}, {R::derived, "inputs", ""},

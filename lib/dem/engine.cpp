@@ -1,16 +1,11 @@
 #include "dem/engine.hpp"
 
+#include "dem/laws.hpp"
+
 namespace gj::dem {
 
-// The compiled combinations (one file each):
-//   engine_frictionless.cpp   ContactLaw<NormalHooke<clip>, Frictionless>   clip = false, true
-//   engine_frictional.cpp     ContactLaw<NormalHooke<clip>, CundallStrack>  clip = false, true
-std::unique_ptr<ForceEngine> make_frictionless_engine(const DemParams::Resolved& p);
-std::unique_ptr<ForceEngine> make_frictional_engine(const DemParams::Resolved& p);
-
-std::unique_ptr<ForceEngine> make_engine(const DemParams::Resolved& p) {
-  return p.mu > 0 ? make_frictional_engine(p) : make_frictionless_engine(p);
-}
+// The law of p.normal and p.tangential (laws.cpp lists the compiled combinations).
+std::unique_ptr<ForceEngine> make_engine(const DemParams::Resolved& p) { return contact_model(p)->engine(p); }
 
 Eigen::Matrix<double, 9, Eigen::Dynamic> grain_virial(const System& s, bool with_wall) {
   const Eigen::Index ng = s.n_grains;

@@ -28,10 +28,6 @@
 
 namespace gj::dem {
 
-// Two spheres touch when their overlap exceeds 1e-12 d: lattice neighbours at exactly d (the
-// incoming crystal), whose distance is 1 within round-off, are not contacts.
-inline constexpr double kTouch2 = 1.0 - 2e-12;
-
 template <class Law>
 class Engine final : public ForceEngine {
  public:
@@ -173,7 +169,7 @@ class Engine final : public ForceEngine {
       return t;
     }();
     const double* x = s.x;
-    const __m256d touch2 = _mm256_set1_pd(kTouch2), zero = _mm256_setzero_pd();
+    const __m256d touch2 = _mm256_set1_pd(Law::range2), zero = _mm256_setzero_pd();
     __m128i kv = _mm_add_epi32(_mm_set1_epi32(k0), _mm_setr_epi32(0, 1, 2, 3));
     const __m128i four = _mm_set1_epi32(4);
     for (; k + 4 <= k1; k += 4, kv = _mm_add_epi32(kv, four)) {
@@ -189,7 +185,7 @@ class Engine final : public ForceEngine {
       const __m256d xx = _mm256_permute2f128_pd(t0, t2, 0x20), yy = _mm256_permute2f128_pd(t1, t3, 0x20),
                     zz = _mm256_permute2f128_pd(t0, t2, 0x31);
       const __m256d q = _mm256_add_pd(_mm256_add_pd(xx, yy), zz);  // as dot(): (x^2 + y^2) + z^2
-      // within: !(q >= kTouch2) && q != 0 (NaN goes on to contact(), as it always did)
+      // within: !(q >= range2) && q != 0 (NaN goes on to contact(), as it always did)
       const int in = _mm256_movemask_pd(
           _mm256_andnot_pd(_mm256_cmp_pd(q, touch2, _CMP_GE_OQ), _mm256_cmp_pd(q, zero, _CMP_NEQ_UQ)));
       _mm_storeu_si128(reinterpret_cast<__m128i*>(listed + n_near),
@@ -204,7 +200,7 @@ class Engine final : public ForceEngine {
     for (; k < k1; ++k) {
       const V r = get(s.x, row_of[k]) - get(s.x, s.partner[k]);
       const double q = dot(r, r);
-      const bool in = !(q >= kTouch2) && q != 0.0;
+      const bool in = !(q >= Law::range2) && q != 0.0;
       listed[n_near] = k;
       n_near += in;
       s.touching[k] = static_cast<char>(s.touching[k] & -static_cast<int>(in));

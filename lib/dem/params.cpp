@@ -6,6 +6,8 @@
 #include <Eigen/Eigenvalues>
 
 #include "core/error.hpp"
+#include "dem/kernels.hpp"
+#include "dem/laws.hpp"
 
 namespace gj::dem {
 
@@ -110,33 +112,46 @@ double stability_bound(Integrator integ, double kn, double eta_n, double kp, dou
   return bound;
 }
 
-DemParams::Resolved DemParams::resolve(bool has_wall) const {
+double stability_bound(const DemParams::Resolved& r, bool has_wall) {
+  const PairMode m = contact_model(r)->mode(r.dt_overlap);
+  return stability_bound(r.integrator, m.k, m.c, r.kp, r.eta_p, has_wall);
+}
+
+DemParams::Resolved DemParams::resolve(bool has_wall, double overlap_ref) const {
   auto check = [](double v, bool ok, const char* opt, const char* want) {
     if (!std::isfinite(v) || !ok) fail("{} {:g} is out of range: {}", opt, v, want);
   };
   Resolved r{};
+  r.normal = normal;
+  const bool hooke = normal == "hooke";
   check(kn, kn > 0 && kn <= 1e9, "--kn", "must be in (0, 1e9]");
   r.kn = kn;
   if (eta_n && e) throw UsageError("give either --e or --eta-n, not both");
   if (e) {
+    // (Hertz's restitution depends on the impact speed: no one eta_n gives one e.)
+    if (!hooke) throw UsageError("--e sets eta_n for --normal hooke only; give --eta-n with --normal " + normal);
     check(*e, *e > 0 && *e <= 1, "--e", "must be in (0, 1]");
     r.eta_n = eta_for_restitution(kn, *e);
-  } else if (eta_n) {
+  } else if (eta_n && hooke) {
     check(*eta_n, *eta_n >= 0 && *eta_n < 2 * std::sqrt(kn * kMass / 2), "--eta-n",
           "must be >= 0 and below critical damping 2 sqrt(kn m/2)");
+    r.eta_n = *eta_n;
+  } else if (eta_n) {
+    check(*eta_n, *eta_n >= 0 && *eta_n <= 1e6, "--eta-n", "must be in [0, 1e6]");
     r.eta_n = *eta_n;
   } else {
     r.eta_n = 2.88;
   }
-  r.e = restitution(kn, r.eta_n);
-  r.t_c = contact_time(kn, r.eta_n);
   r.kt = kt.value_or(0.2 * kn);
   check(r.kt, r.kt >= 0 && r.kt <= 1e9, "--kt", "must be in [0, 1e9]");
   r.eta_t = eta_t.value_or(0.5 * r.eta_n);
   check(r.eta_t, r.eta_t >= 0 && r.eta_t <= 1e6, "--eta-t", "must be in [0, 1e6]");
   check(mu, mu >= 0 && mu <= 10, "--mu", "must be in [0, 10]");
   r.mu = mu;
-  if (mu > 0 && r.kt == 0) fail("--kt 0 with --mu {:g}: friction needs a tangential spring", mu);
+  // --mu 0: no tangential force, whatever the law.
+  r.tangential = mu == 0 ? "none" : tangential.value_or(default_tangential(normal));
+  if (r.tangential != "none" && r.kt == 0)
+    fail("--kt 0 with --mu {:g}: friction needs a tangential spring", mu);
   check(kp, kp >= 0 && kp <= 1e9, "--kp", "must be in [0, 1e9]");
   r.kp = kp;
   r.eta_p = eta_p.value_or(5 * r.eta_n);
@@ -151,21 +166,49 @@ DemParams::Resolved DemParams::resolve(bool has_wall) const {
   r.wake_tol = wake_tol;
   check(wake_margin, wake_margin >= 2.5 && wake_margin <= 1e3, "--wake-margin", "must be in [2.5, 1000] d");
   r.wake_margin = wake_margin;
-  r.dt_max = stability_bound(integrator, r.kn, r.eta_n, r.kp, r.eta_p, has_wall);
+  // What the law says of itself: e and t_c, its stiffest pair mode (UsageError for a
+  // combination that is not compiled).
+  const auto law = contact_model(r);
+  r.linear = law->linear();
+  r.dt_overlap = overlap_ref;
+  const Collision col = law->collision(r.contact_speed);
+  r.e = col.e;
+  r.t_c = col.t_c;
+  const PairMode mode = law->mode(r.dt_overlap);
+  r.dt_max = stability_bound(integrator, mode.k, mode.c, r.kp, r.eta_p, has_wall);
   // docs/MODEL.md's default 0.02 t_c, unless that is above the bound (strong dashpots, e.g. e = 0.1,
-  // make the wall's overdamped mode the stiffest): then half the bound.
-  const bool study_default_stable = 0.02 * r.t_c <= r.dt_max;
-  r.dt = dt.value_or(study_default_stable ? 0.02 * r.t_c : 0.5 * r.dt_max);
-  r.dt_rule = dt ? "given" : (study_default_stable ? "0.02 t_c" : "0.5 dt_max (0.02 t_c is above the bound)");
+  // make the wall's overdamped mode the stiffest): then half the bound. For a law that is not
+  // linear, t_c is that of its pair mode at dt_overlap (its stiffest), pi/omega.
+  const double t_mode = r.linear ? r.t_c : contact_time(mode.k, mode.c);
+  const bool study_default_stable = 0.02 * t_mode <= r.dt_max;
+  r.dt = dt.value_or(study_default_stable ? 0.02 * t_mode : 0.5 * r.dt_max);
+  const std::string t_name = r.linear ? "t_c" : "t_mode";
+  r.dt_rule = dt ? "given" : (study_default_stable ? "0.02 " + t_name : "0.5 dt_max (0.02 " + t_name + " is above the bound)");
   check(r.dt, r.dt > 0, "--dt", "must be > 0");
-  if (r.dt > r.dt_max)
-    fail("--dt {:g} exceeds the stable limit {:.4g} for kn={:g}, eta_n={:.4g} with {} (t_c = {:.4g})",
-         r.dt, r.dt_max, r.kn, r.eta_n, to_string(integrator), r.t_c);
+  if (r.dt > r.dt_max) {
+    if (r.linear)
+      fail("--dt {:g} exceeds the stable limit {:.4g} for kn={:g}, eta_n={:.4g} with {} (t_c = {:.4g})",
+           r.dt, r.dt_max, r.kn, r.eta_n, to_string(integrator), r.t_c);
+    fail("--dt {:g} exceeds the stable limit {:.4g} for --normal {} with kn={:g}, eta_n={:.4g} at the overlap "
+         "limit {:g} d, with {} (t_mode = {:.4g})",
+         r.dt, r.dt_max, r.normal, r.kn, r.eta_n, r.dt_overlap, to_string(integrator), t_mode);
+  }
   return r;
 }
 
 Parameters as_parameters(const DemParams::Resolved& r) {
   Parameters p;
+  // The law's names where they are not those of a record from before the options (hooke, and
+  // Cundall-Strack friction exactly when mu > 0): such a record reads back the same.
+  const bool old_default = r.normal == "hooke" && r.tangential == (r.mu > 0 ? "cundall-strack" : "none");
+  if (!old_default) {
+    p.set("normal", r.normal);
+    p.set("tangential", r.tangential);
+  }
+  if (!r.linear) {
+    p.set("contact_speed", r.contact_speed);  // e and t_c are those of a collision at this speed
+    p.set("dt_overlap", r.dt_overlap);        // dt_max: the pair mode at this overlap
+  }
   p.set("kn", r.kn);
   p.set("eta_n", r.eta_n);
   p.set("kt", r.kt);

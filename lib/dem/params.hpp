@@ -19,7 +19,10 @@ inline constexpr double kDiameter = 1.0;  // grain and wall particle diameter d
 inline constexpr double kInertia = kMass * kDiameter * kDiameter / 10;  // solid sphere
 
 struct DemParams {
-  // Contact law (every grain-grain and grain-wall contact).
+  // Contact law (every grain-grain and grain-wall contact): one of the compiled combinations
+  // (laws.cpp). The coefficients below are the Hookean ones that the law uses as it defines.
+  std::string normal = "hooke";            // hooke or hertz
+  std::optional<std::string> tangential;   // default: the normal law's own friction (none if mu = 0)
   double kn = 4.98e2;                   // normal spring [m u0^2 / d^2]
   std::optional<double> eta_n;          // normal dashpot [m u0 / d] ...
   std::optional<double> e;              // ... or the restitution coefficient it implies
@@ -43,6 +46,7 @@ struct DemParams {
 
   // The values all of the above resolve to.
   struct Resolved {
+    std::string normal = "hooke", tangential = "cundall-strack";  // tangential "none" when mu = 0
     double kn, eta_n, kt, eta_t, mu, kp, eta_p, dt, e, t_c;
     bool clip;
     Integrator integrator;
@@ -51,9 +55,16 @@ struct DemParams {
     double wake_tol, wake_margin;
     double dt_max;  // the stability bound of the time step
     std::string dt_rule;  // how dt was chosen
+    // Laws whose e, t_c and stiffness depend on the contact (not linear): e and t_c are those of
+    // a head-on collision at relative speed contact_speed (u0), dt_max and the default dt those
+    // of the pair mode linearised at the overlap dt_overlap (the overlap guard's limit).
+    bool linear = true;
+    double contact_speed = 1.0, dt_overlap = 0.2;
   };
   // Checks every value (InputError naming the option) and the time step against the bound.
-  [[nodiscard]] Resolved resolve(bool has_wall = true) const;
+  // overlap_ref: the largest overlap a run allows (--overlap-limit), at which a law whose
+  // stiffness grows with the overlap is at its stiffest.
+  [[nodiscard]] Resolved resolve(bool has_wall = true, double overlap_ref = 0.2) const;
 };
 
 // Normal contact of two particles of mass m (reduced mass m/2), unclipped solution:
@@ -72,7 +83,12 @@ double stable_dt(Integrator integ, double k, double c);
 // docs in params.cpp: a contact pair, a grain caged by 12 contacts, a linked wall particle).
 double stability_bound(Integrator integ, double kn, double eta_n, double kp, double eta_p,
                        bool has_wall);
+// The same for a resolved parameter set, its contact law's pair mode at r.dt_overlap (laws.cpp).
+double stability_bound(const DemParams::Resolved& r, bool has_wall);
 
 Parameters as_parameters(const DemParams::Resolved& r);
+
+// The tangential law a normal law takes when --tangential is not given (and mu > 0).
+std::string default_tangential(const std::string& normal);
 
 }  // namespace gj::dem

@@ -430,6 +430,12 @@ DemParams::Resolved resolved_from(const Parameters& p, const std::string& where)
   // Checkpoints from before the dormant crystal computed every grain.
   r.wake_tol = p.has("wake_tol") ? p.real("wake_tol", where) : 0.0;
   r.wake_margin = p.has("wake_margin") ? p.real("wake_margin", where) : 4.0;
+  // Records from before the law options: Hooke, Cundall-Strack friction exactly when mu > 0.
+  r.normal = p.has("normal") ? p.text("normal", where) : "hooke";
+  r.tangential = p.has("tangential") ? p.text("tangential", where) : (r.mu > 0 ? "cundall-strack" : "none");
+  r.linear = !p.has("dt_overlap");
+  if (p.has("contact_speed")) r.contact_speed = p.real("contact_speed", where);
+  if (p.has("dt_overlap")) r.dt_overlap = p.real("dt_overlap", where);
   return r;
 }
 
@@ -500,9 +506,18 @@ void run_demrun(const RunOptions& opt, const io::Provenance& prov) {
                              set.overlap_limit, r.gravity[0], r.gravity[1], r.gravity[2]})
         if (!std::isfinite(v)) fail("{}: a non-finite value", where);
       if (!(r.kn > 0 && r.eta_n >= 0 && r.kt >= 0 && r.eta_t >= 0 && r.mu >= 0 && r.kp >= 0 && r.eta_p >= 0 &&
-            r.skin > 0 && set.overlap_limit > 0 && (r.mu == 0 || r.kt > 0)))
+            r.skin > 0 && set.overlap_limit > 0 && (r.tangential == "none" || r.kt > 0) &&
+            std::isfinite(r.dt_overlap) && r.dt_overlap > 0 && r.dt_overlap <= 0.5))
         fail("{}: a contact parameter out of range", where);
-      const double bound = stability_bound(r.integrator, r.kn, r.eta_n, r.kp, r.eta_p, ck_in->has("particles/wall"));
+      // The bound as the law gives it (an unknown law: InputError naming the record).
+      std::unique_ptr<ContactModel> law;
+      try {
+        law = contact_model(r);
+      } catch (const UsageError& e) {
+        fail("{}: {}", where, e.what());
+      }
+      if (law->linear() != r.linear) fail("{}: dt_overlap does not match the law {}", where, r.normal);
+      const double bound = stability_bound(r, ck_in->has("particles/wall"));
       if (!(r.dt > 0 && r.dt <= bound))
         fail("{}: dt {:g} is not in (0, the stability bound]", where, r.dt);
       if (set.frame_every < 1) fail("{}: frame_every {} must be >= 1", where, set.frame_every);
@@ -527,7 +542,10 @@ void run_demrun(const RunOptions& opt, const io::Provenance& prov) {
     if (jet_in->maybe_parameters("demrun"))
       fail("{}: is a demrun trajectory, not a jet (continue a run with --resume CHECKPOINT)", opt.jet);
     grains = jet_in->particles("grains");
-    set.params = opt.params.resolve(!opt.wall.empty());
+    if (!std::isfinite(opt.overlap_limit) || opt.overlap_limit <= 0 || opt.overlap_limit > 0.5)
+      fail("--overlap-limit {:g} is out of range: must be in (0, 0.5] d", opt.overlap_limit);
+    // (the guard's limit: the largest overlap, where a Hertzian contact is at its stiffest)
+    set.params = opt.params.resolve(!opt.wall.empty(), opt.overlap_limit);
     set.t_end = opt.t_end.value_or(250.0);
     set.frame_dt = opt.frame_dt;
     check_finite_positive(set.frame_dt, "--frame-dt");
@@ -536,8 +554,6 @@ void run_demrun(const RunOptions& opt, const io::Provenance& prov) {
       fail("--frame-dt {:g} is shorter than the time step {:g}", set.frame_dt, set.params.dt);
     check_finite_positive(opt.margin_r, "--margin-r", true);
     check_finite_positive(opt.margin_z, "--margin-z", true);
-    if (!std::isfinite(opt.overlap_limit) || opt.overlap_limit <= 0 || opt.overlap_limit > 0.5)
-      fail("--overlap-limit {:g} is out of range: must be in (0, 0.5] d", opt.overlap_limit);
     set.overlap_limit = opt.overlap_limit;
     set.virial = opt.virial;
     set.virial_wall = opt.virial_wall;
@@ -558,7 +574,7 @@ void run_demrun(const RunOptions& opt, const io::Provenance& prov) {
       set.zone.radius = *opt.zone_radius;
     }
     if (!wall && !opt.zone_radius) set.zone = Zone{};  // no target: grains fly until --t-end
-    if (set.params.mu == 0 && grains.angular_velocity) grains.angular_velocity.reset();
+    if (set.params.tangential == "none" && grains.angular_velocity) grains.angular_velocity.reset();
   }
 
   if (!resuming) {

@@ -19,7 +19,7 @@ namespace gj::dem {
 
 Simulation::Simulation(const DemParams::Resolved& params, const ParticleSet& grains,
                        const std::optional<WallInput>& wall, Zone zone, double overlap_limit)
-    : p_(params), zone_(zone), overlap_limit_(overlap_limit), engine_(make_engine(params)) {
+    : p_(params), zone_(zone), overlap_limit_(overlap_limit), law_(contact_model(params)), engine_(law_->engine(params)) {
   const Eigen::Index ng = grains.size(), nw = wall ? wall->position.cols() : 0, n = ng + nw;
   s_.n_grains = ng;
   s_.n_wall = nw;
@@ -192,7 +192,8 @@ void Simulation::wake(double h_front) {
   rebuild_list();
   // The crystal was moved rigidly, the awake grains below the cut a little slower (by up to
   // wake_tol): the dormant crystal has run into them, and the grains woken now overlap those
-  // awake before. Released, the overlap would send a pulse of about overlap x sqrt(2 k_n / m)
+  // awake before. Released, the overlap would send a pulse of about the speed it stores (for
+  // Hooke's law overlap x sqrt(2 k_n / m))
   // up the crystal, far above the tolerance, which wakes the crystal ahead at once and leaves it
   // looser than computed (docs/PERFORMANCE.md, "The dormant crystal"). So
   // the woken and the dormant grains move back along the jet, rigidly, by the least distance
@@ -680,9 +681,9 @@ void Simulation::check_guards() const {
         if (s_.active[i] && s_.active[j] && (ov > overlap_limit_ || !std::isfinite(ov)))
           throw GuardError(fmt::format(
               "overlap {:.4g} d above the limit {:g} d at step {} (t = {:.6g}) between {} {} and {} {}: "
-              "the impact is too fast or the time step too long for kn = {:g}",
+              "the impact is too fast or the time step too long for --normal {} with kn = {:g}",
               ov, overlap_limit_, s_.step, s_.time, "grain", i, j < s_.n_grains ? "grain" : "wall particle",
-              j < s_.n_grains ? j : j - s_.n_grains, p_.kn));
+              j < s_.n_grains ? j : j - s_.n_grains, p_.normal, p_.kn));
       }
   }
   if (s_.step % 64 == 0 && !(s_.x.allFinite() && s_.v.allFinite()))

@@ -18,6 +18,7 @@
 
 #include "core/particles.hpp"
 #include "dem/engine.hpp"
+#include "dem/laws.hpp"
 #include "dem/params.hpp"
 #include "dem/system.hpp"
 
@@ -127,8 +128,8 @@ class Simulation {
   void compute_forces();
   void init_wake();
   // The overlap a wake may leave between a woken grain and one awake before: released, it gives
-  // the pair a relative velocity of wake_tol |u0| (undamped, reduced mass m/2).
-  [[nodiscard]] double wake_overlap() const { return p_.wake_tol * speed_ / std::sqrt(2 * p_.kn / kMass); }
+  // the pair a relative velocity of wake_tol |u0| (undamped, reduced mass m/2: the law says).
+  [[nodiscard]] double wake_overlap() const { return law_->overlap_for_speed(p_.wake_tol * speed_); }
   void wake(double h_front);
   [[nodiscard]] double dormant_exit_time() const;
   // What the end of a step found: the grains leaving the zone (awake or dormant, in no particular
@@ -295,6 +296,7 @@ class Simulation {
   Zone zone_;
   double overlap_limit_;
   System s_;
+  std::unique_ptr<ContactModel> law_;  // what the run asks of its contact law (laws.hpp)
   std::unique_ptr<ForceEngine> engine_;
   std::vector<ScatterRecord> scattered_;
   // Times the active flags may have changed (a scattering, or a caller given the system to write).
