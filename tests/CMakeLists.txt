@@ -55,6 +55,8 @@ granjet_cli_test("slurm threads" slurm_threads)  # --threads follows SLURM_CPUS_
 granjet_cli_test("up to date" uptodate)    # a finished study: make -q all true; RUNNER on the heavy steps
 granjet_cli_test("slurm" slurm)            # a one-machine Slurm cluster: srun --exact, one job per run, scancel
 granjet_cli_test("slurm cost" slurm_cost)  # the estimate for make -j and for WORKERS=N workers
+granjet_cli_test("laws" laws)              # --normal/--tangential: defaults as before, refusals, Hertz resume/threads/--config bitwise
+granjet_cli_test("hertz lammps" hertz_lammps)  # a Hertz collision: e, t_c as LAMMPS gran/hertz/history (skipped without lmp)
 
 add_custom_target(golden-update
   COMMAND ${GRANJET_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/golden/golden.py update

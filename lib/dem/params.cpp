@@ -87,7 +87,7 @@ double stable_dt(Integrator integ, double k, double c) {
 }
 
 double stability_bound(Integrator integ, double kn, double eta_n, double kp, double eta_p,
-                       bool has_wall) {
+                       bool has_wall, double vv_omega_dt) {
   // The stiffest modes of the scene, per unit mass, each checked on its own (a stiff spring can
   // turn an overdamped mode into a milder oscillatory one, so combinations do not replace them):
   //  - a contact pair: relative motion with reduced mass m/2: k = 2 kn/m, c = 2 eta_n/m;
@@ -104,17 +104,20 @@ double stability_bound(Integrator integ, double kn, double eta_n, double kp, dou
   // Velocity Verlet stays stable up to omega dt ~ 2, but its amplitudes grow as
   // 1/sqrt(1 - (omega dt/2)^2) on the way there (2.8x at its linear bound for the caged grain):
   // a jet then trips the overlap guard on impact. Its bound keeps that factor below 1.25 for the
-  // stiffest mode (omega dt <= 1.2; about 0.19 t_c for the defaults).
+  // stiffest mode (omega dt <= 1.2; about 0.19 t_c for the defaults). A law that stiffens with
+  // the overlap (Hertz) asks for omega dt <= 0.6 (a factor 1.05) at its stiffest: there the
+  // overshoot stiffens the contact in turn, and the stability suite's jet trips the guard at
+  // 0.7 of the 1.2 bound (and runs at 0.5 of it).
   if (integ == Integrator::vv) {
     const double k_max = (8 * kn + (has_wall ? 7 * kp : 0.0)) / kMass;
-    bound = std::min(bound, 1.2 / std::sqrt(k_max));
+    bound = std::min(bound, vv_omega_dt / std::sqrt(k_max));
   }
   return bound;
 }
 
 double stability_bound(const DemParams::Resolved& r, bool has_wall) {
   const PairMode m = contact_model(r)->mode(r.dt_overlap);
-  return stability_bound(r.integrator, m.k, m.c, r.kp, r.eta_p, has_wall);
+  return stability_bound(r.integrator, m.k, m.c, r.kp, r.eta_p, has_wall, r.linear ? 1.2 : 0.6);
 }
 
 DemParams::Resolved DemParams::resolve(bool has_wall, double overlap_ref) const {
@@ -175,7 +178,7 @@ DemParams::Resolved DemParams::resolve(bool has_wall, double overlap_ref) const 
   r.e = col.e;
   r.t_c = col.t_c;
   const PairMode mode = law->mode(r.dt_overlap);
-  r.dt_max = stability_bound(integrator, mode.k, mode.c, r.kp, r.eta_p, has_wall);
+  r.dt_max = stability_bound(integrator, mode.k, mode.c, r.kp, r.eta_p, has_wall, r.linear ? 1.2 : 0.6);
   // docs/MODEL.md's default 0.02 t_c, unless that is above the bound (strong dashpots, e.g. e = 0.1,
   // make the wall's overdamped mode the stiffest): then half the bound. For a law that is not
   // linear, t_c is that of its pair mode at dt_overlap (its stiffest), pi/omega.

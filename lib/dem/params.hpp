@@ -81,8 +81,10 @@ double amplification(Integrator integ, double k, double c, double dt);
 double stable_dt(Integrator integ, double k, double c);
 // The stability bound of a scene: the smallest stable_dt over its stiffest modes (see
 // docs in params.cpp: a contact pair, a grain caged by 12 contacts, a linked wall particle).
+// vv_omega_dt: velocity Verlet's limit on omega dt for the stiffest mode (its amplitudes grow
+// on the way to its linear bound; params.cpp).
 double stability_bound(Integrator integ, double kn, double eta_n, double kp, double eta_p,
-                       bool has_wall);
+                       bool has_wall, double vv_omega_dt = 1.2);
 // The same for a resolved parameter set, its contact law's pair mode at r.dt_overlap (laws.cpp).
 double stability_bound(const DemParams::Resolved& r, bool has_wall);
 

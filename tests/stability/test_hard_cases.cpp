@@ -195,3 +195,52 @@ TEST_CASE("grains exactly on cell faces and on the far edge of the box", "[stabi
     CHECK(o.scattered > o.n / 2);  // most grains pass the rim or are thrown off
   }
 }
+
+// Hertz-Mindlin (--normal hertz): the same hard cases on the law whose stiffness grows with the
+// overlap, its dt bound taken at the overlap guard's limit (docs/MODEL.md, "Contact law").
+namespace {
+DemParams hertz(double mu) {
+  DemParams p = with(mu);
+  p.normal = "hertz";
+  return p;
+}
+}  // namespace
+
+TEST_CASE("Hertz-Mindlin: the densest jet with strong friction and without", "[stability][hertz]") {
+  for (double mu : {1.0, 0.0}) {
+    INFO("mu = " << mu);
+    const auto o = run(Scene{}, hertz(mu), 40);
+    check_sane(o);
+    CHECK(o.scattered > o.n / 2);
+  }
+}
+
+TEST_CASE("Hertz-Mindlin: a fast impact (2 u0) stays bounded, a faster one is stopped by the guard", "[stability][hertz]") {
+  // (Hertz with the same k_n is softer than Hooke: a pair at 2 u0 reaches 0.16 d, at 4 u0 0.28 d.)
+  Scene fast;
+  fast.speed = 2;
+  const auto o = run(fast, hertz(0.2), 12);
+  check_sane(o);
+  CHECK(o.max_overlap > 0.1);  // it really was a hard impact
+  Scene faster;
+  faster.speed = 4;
+  CHECK_THROWS_WITH(run(faster, hertz(0.2), 5), Catch::Contains("above the limit 0.2 d"));
+}
+
+TEST_CASE("Hertz-Mindlin: time steps up to the stability bound stay stable, above it refused", "[stability][hertz]") {
+  for (const auto integ : {Integrator::ab2, Integrator::vv}) {
+    DemParams base = hertz(0.2);
+    base.integrator = integ;
+    const auto bound = base.resolve(true);
+    CHECK(bound.dt_rule == "0.02 t_mode");
+    for (double dt : {bound.dt, 0.5 * bound.dt_max, 0.99 * bound.dt_max}) {
+      DemParams p = base;
+      p.dt = dt;
+      INFO(to_string(integ) << ": dt = " << dt << " (bound " << bound.dt_max << ")");
+      check_sane(run(Scene{.length = 20}, p, 25));
+    }
+    DemParams above = base;
+    above.dt = 1.01 * bound.dt_max;
+    CHECK_THROWS_WITH(above.resolve(true), Catch::Contains("exceeds the stable limit"));
+  }
+}
