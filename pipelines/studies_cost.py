@@ -10,7 +10,9 @@ The model, per demrun run (documented so that the estimate can be checked agains
 measured times):
 - grains N = fill * sqrt(2) * area * length (fcc with nearest-neighbour distance 1 d has sqrt(2)
   sites per d^3);
-- steps = t_end / dt, dt = 0.02 t_c with t_c from k_n = 498 and e (docs/MODEL.md's defaults);
+- steps = t_end / dt, dt as demrun resolves it for the runs' contact law (--bin DIR --law
+  "DEMRUN FLAGS": demrun is asked, on a one-grain scene with a wall, and its recorded dt read
+  back), or without --bin 0.02 t_c of Hooke's law with k_n = 498 and e (docs/MODEL.md's defaults);
 - a grain at height z above the target (gap 1 d) is in flight from t = 0 until it has hit the
   target (t = z) and left the zone (ZONE_RADIUS more at about u0): the grain-steps are
   N/dt * integral_0^t_end of the fraction still in flight;
@@ -33,10 +35,34 @@ import sys
 
 
 def contact_time(e, kn=498.0):
-    """t_c of the unclipped spring-dashpot with reduced mass m/2 and restitution e."""
+    """t_c of Hooke's unclipped spring-dashpot with reduced mass m/2 and restitution e (without --bin)."""
     w0 = math.sqrt(2 * kn)
     le = math.log(e) / math.pi
     return math.pi * math.sqrt(1 + le * le) / w0
+
+
+def demrun_dt(bin_dir, law, e):
+    """The dt demrun resolves for the contact law of the flags `law` (and --e e for Hooke's law):
+    asked of demrun itself, so that any law it compiles is priced by its own time step."""
+    import shlex
+    import subprocess
+    import tempfile
+    import h5py
+    flags = shlex.split(law)
+    hooke = "--normal" not in flags or flags[flags.index("--normal") + 1:][:1] == ["hooke"]
+    if hooke and "--e" not in flags and "--eta-n" not in flags:  # (--e is Hooke's own)
+        flags += ["--e", repr(e)]
+    with tempfile.TemporaryDirectory() as tmp:
+        jet, wall, out = (os.path.join(tmp, n) for n in ("jet.h5", "wall.h5", "traj.h5"))
+        for cmd in ([f"{bin_dir}/jetgen", "--diameter", "1", "--count", "1", "--fill", "1", "-o", jet],
+                    [f"{bin_dir}/wallgen", "--diameter", "3", "-o", wall],
+                    [f"{bin_dir}/demrun", "--jet", jet, "--wall", wall, "--t-end", "1e-9", "--progress", "none",
+                     *flags, "-o", out]):
+            r = subprocess.run(cmd, capture_output=True, text=True)
+            if r.returncode:
+                raise SystemExit(f"studies_cost: {os.path.basename(cmd[0])} failed: {r.stderr.strip()}")
+        with h5py.File(out, "r") as f:
+            return float(f["parameters/demrun"].attrs["dt"])
 
 
 def in_flight_integral(t_end, length, zone, gap=1.0):
@@ -129,6 +155,8 @@ def main():
     ap.add_argument("--rate-frictional", type=float, default=5e6)
     ap.add_argument("--rate-frictionless", type=float, default=7e6)
     ap.add_argument("--e", type=float, default=0.75)
+    ap.add_argument("--bin", help="the tools' folder: dt is asked of its demrun (with --law's flags)")
+    ap.add_argument("--law", default="", help="the runs' contact-law flags for demrun (e.g. '--normal hertz')")
     ap.add_argument("--float32", action="store_true", help="frames are stored in single precision")
     ap.add_argument("--overhead", type=float, default=1.0,
                     help="CPU seconds per run besides demrun (jetgen, the sidecar, the analysis share)")
@@ -137,7 +165,7 @@ def main():
     ap.add_argument("--workers", type=int, help="also the wall time on this many workers (WORKERS=N)")
     ap.add_argument("points", nargs="*")
     args = ap.parse_args()
-    dt = 0.02 * contact_time(args.e)
+    dt = demrun_dt(args.bin, args.law, args.e) if args.bin else 0.02 * contact_time(args.e)
     wanted = set(args.study)
     snapshot = args.snapshot if "snapshot" in wanted else None
     rows = {}

@@ -4,6 +4,7 @@
 #include "cli/cli.hpp"
 #include "core/error.hpp"
 #include "io/atomic.hpp"
+#include "dem/laws.hpp"
 #include "dem/run.hpp"
 
 namespace {
@@ -42,13 +43,12 @@ int main(int argc, char** argv) {
     o_dt = app.add_option("--dt", dt, "time step [d/u0] (default 0.02 t_c; refused above the stability bound)")
                ->check(positive());
     app.add_option("--normal", o.params.normal,
-                   "normal contact law: hooke (spring-dashpot) or hertz (the same times sqrt(delta R_eff), "
-                   "LAMMPS gran/hertz/history)")
-        ->check(CLI::IsMember({"hooke", "hertz"}))->capture_default_str();
+                   "normal contact law (docs/MODEL.md, \"Contact law\"): hooke (spring-dashpot) or hertz (the "
+                   "same times sqrt(delta R_eff), LAMMPS gran/hertz/history); compiled: " + gj::dem::compiled_laws())
+        ->check(CLI::IsMember(gj::dem::normal_laws()))->capture_default_str();
     o_tangential = app.add_option("--tangential", tangential,
-                                  "tangential law: none, cundall-strack (with hooke) or mindlin (with hertz); "
-                                  "default the normal law's own; --mu 0 always means none")
-                       ->check(CLI::IsMember({"none", "cundall-strack", "mindlin"}));
+                                  "tangential contact law (default: the normal law's own; --mu 0 always means none)")
+                       ->check(CLI::IsMember(gj::dem::tangential_laws()));
     app.add_option("--mu", o.params.mu, "Coulomb friction coefficient (0: frictionless, no spin)")
         ->check(in_range(0, 10))->capture_default_str();
     o_e = app.add_option("--e", e, "normal restitution coefficient (sets eta_n)")->check(above(0, 1));

@@ -3,6 +3,7 @@
 // CundallStrack are the pattern; law_hertz_mindlin.hpp the example) plus one line below.
 #include "dem/laws.hpp"
 
+#include <algorithm>
 #include <map>
 #include <vector>
 
@@ -64,8 +65,25 @@ const std::vector<Entry>& registry() {
 
 }  // namespace
 
+// A normal law's own friction: the first line of the registry that pairs it with one.
 std::string default_tangential(const std::string& normal) {
-  return normal == "hertz" ? "mindlin" : "cundall-strack";
+  for (const Entry& e : registry())
+    if (e.normal == normal && e.tangential != Frictionless::name) return e.tangential;
+  return Frictionless::name;
+}
+
+std::vector<std::string> normal_laws() {
+  std::vector<std::string> v;
+  for (const Entry& e : registry())
+    if (std::find(v.begin(), v.end(), e.normal) == v.end()) v.push_back(e.normal);
+  return v;
+}
+
+std::vector<std::string> tangential_laws() {
+  std::vector<std::string> v;
+  for (const Entry& e : registry())
+    if (std::find(v.begin(), v.end(), e.tangential) == v.end()) v.push_back(e.tangential);
+  return v;
 }
 
 std::string compiled_laws() {

@@ -5,6 +5,7 @@
 // checkpoint reader (the same bound again) and the force engine itself.
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "dem/kernels.hpp"
 #include "dem/params.hpp"
@@ -37,5 +38,9 @@ class ContactModel {
 std::unique_ptr<ContactModel> contact_model(const DemParams::Resolved& p);
 // "hooke with none or cundall-strack; hertz with none or mindlin"
 std::string compiled_laws();
+// The names of the registry's normal and tangential laws, in its order (each once): demrun's
+// --normal and --tangential accept these.
+std::vector<std::string> normal_laws();
+std::vector<std::string> tangential_laws();
 
 }  // namespace gj::dem

@@ -3,8 +3,10 @@
 # before the options, bit for bit and record for record; a combination that is not compiled and
 # --e with Hertz are refused (exit 2, one line, no file); a Hertz-Mindlin run records its law,
 # resumes bitwise, gives the same bits on 2 threads, refuses a changed law on --resume (exit 2)
-# and is repeated bitwise from its record through --config.
+# and is repeated bitwise from its record through --config; the studies' cost model prices a
+# run by demrun's own dt for its law.
 # usage: laws.sh BIN_DIR WORK_DIR PYTHON
+src=$(cd "$(dirname "$0")/../.." && pwd)
 source "$(dirname "$0")/common.sh"
 expect() {  # STATUS PATTERN CMD...: exit status, one stderr line matching PATTERN, no out.h5
   local want=$1 pat=$2; shift 2
@@ -97,4 +99,12 @@ with h5py.File(sys.argv[1]) as f, open(sys.argv[2], "w") as o:
 PY
 "$D" --jet jet.h5 --wall wall.h5 --progress none --config rec.toml -o again.h5 2>stderr.txt \
   && same full.h5 again.h5 && ok || { bad "the Hertz record through --config does not repeat the run"; cat stderr.txt; }
+# The studies' cost model asks demrun for the dt of the runs' law (pipelines/studies_cost.py --bin).
+here=$PWD
+(cd "$src/pipelines" && "$py" - "$bin" "$here/full.h5" <<'PY') && ok || bad "studies_cost.py's dt is not demrun's"
+import sys, h5py, studies_cost as c
+bin_dir, hertz_run = sys.argv[1:]
+assert c.demrun_dt(bin_dir, "", 0.75) == 0.02 * c.contact_time(0.75)
+assert c.demrun_dt(bin_dir, "--normal hertz", 0.75) == h5py.File(hertz_run)["parameters/demrun"].attrs["dt"]
+PY
 summary "laws cli"

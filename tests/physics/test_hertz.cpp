@@ -176,6 +176,11 @@ TEST_CASE("the law registry: names, declarations and refusals", "[physics][hertz
   // The overlap that stores the speed v: (2/5) K delta^(5/2) = (m/2) v^2 / 2.
   const double d = law->overlap_for_speed(1e-4);
   CHECK(0.4 * 498 * 0.5 * std::pow(d, 2.5) == Approx(0.25 * 1e-8).epsilon(1e-12));
+  // The registry's names, each once, in its order; a normal law's own friction.
+  CHECK(normal_laws() == std::vector<std::string>{"hooke", "hertz"});
+  CHECK(tangential_laws() == std::vector<std::string>{"none", "cundall-strack", "mindlin"});
+  CHECK(default_tangential("hooke") == "cundall-strack");
+  CHECK(default_tangential("hertz") == "mindlin");
   DemParams bad;
   bad.normal = "hooke";
   bad.tangential = "mindlin";
