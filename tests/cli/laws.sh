@@ -81,6 +81,11 @@ same full.h5 resumed.h5 && ok || bad "the resumed Hertz run differs from the uni
 same full.h5 threads.h5 && ok || bad "the 2-thread Hertz run differs from the 1-thread one"
 expect 2 "--normal cannot change on --resume" "$D" --resume ck.h5 --normal hooke -o out.h5
 expect 2 "--tangential cannot change on --resume" "$D" --resume ck.h5 --tangential none -o out.h5
+# A checkpoint whose law is not compiled is bad input (exit 1), named.
+cp ck.h5 bad_ck.h5 && "$py" -c 'import h5py
+with h5py.File("bad_ck.h5", "r+") as f: f["parameters/demrun"].attrs["normal"] = "stokes"' \
+  && expect 1 "bad_ck.h5: /parameters/demrun: --normal stokes with --tangential mindlin is not a compiled contact law" \
+       "$D" --resume bad_ck.h5 --progress none -o out.h5
 # The guard's limit is the reference overlap of the default dt (here the wall's mode sets dt_max).
 "$D" "${run[@]}" --normal hertz --t-end 0.5 --overlap-limit 0.3 -o wide.h5 && attrs wide.h5 >wide.txt \
   && grep -qx 'dt_overlap=0.3' wide.txt && "$py" -c 'import h5py, sys
