@@ -4,7 +4,7 @@
 // sqrt(delta R_eff). Registered in laws.cpp as --normal hertz with --tangential none or mindlin.
 #include <cmath>
 
-#include "dem/kernels.hpp"
+#include "dem/contact.hpp"
 
 namespace gj::dem {
 

@@ -1,6 +1,6 @@
 // The registry of compiled contact laws: one line per combination of a normal and a tangential
-// law (each compiled clipped and unclipped). A law is a header (kernels.hpp's NormalHooke and
-// CundallStrack are the pattern; law_hertz_mindlin.hpp the example) plus one line below.
+// law (each compiled clipped and unclipped). A law is a header on contact.hpp (law_hooke.hpp,
+// law_hertz_mindlin.hpp) plus one line below.
 #include "dem/laws.hpp"
 
 #include <algorithm>
@@ -10,6 +10,7 @@
 #include "core/error.hpp"
 #include "dem/engine_impl.hpp"
 #include "dem/law_hertz_mindlin.hpp"
+#include "dem/law_hooke.hpp"
 
 namespace gj::dem {
 

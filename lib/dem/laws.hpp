@@ -7,7 +7,7 @@
 #include <string>
 #include <vector>
 
-#include "dem/kernels.hpp"
+#include "dem/contact.hpp"
 #include "dem/params.hpp"
 
 namespace gj::dem {

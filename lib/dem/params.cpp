@@ -6,7 +6,7 @@
 #include <Eigen/Eigenvalues>
 
 #include "core/error.hpp"
-#include "dem/kernels.hpp"
+#include "dem/contact.hpp"
 #include "dem/laws.hpp"
 
 namespace gj::dem {

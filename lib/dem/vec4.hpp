@@ -1,6 +1,6 @@
 #pragma once
 // The 3-vectors of the contact loop (engine_impl.hpp), and the few operations the contact law
-// (kernels.hpp) needs on them: dot, cross and lane-wise arithmetic.
+// (contact.hpp, law_*.hpp) needs on them: dot, cross and lane-wise arithmetic.
 //
 // Built with AVX2 (the default where the build machine has it, CMakeLists.txt), a 3-vector is one
 // 256-bit register, gj::dem::V4: lanes 0..2 hold x, y, z, lane 3 is zero. Each operation is the
