@@ -21,6 +21,7 @@ import argparse
 import os
 import re
 import shutil
+import signal
 import subprocess
 import sys
 import time
@@ -78,7 +79,9 @@ def tracked_files():
 
 def sync_tree(src):
     """Copy the tracked files (as they are in the checkout, edits included) into src, keeping
-    the times of unchanged files so that the build in the scratch tree stays incremental."""
+    the times of unchanged files so that the build in the scratch tree stays incremental. A
+    changed file gets the time of the copy, never the checkout's: an older time than the
+    scratch build's objects (a file that was mutated there, then restored) would not rebuild."""
     for rel in tracked_files():
         a, b = os.path.join(ROOT, rel), os.path.join(src, rel)
         if not os.path.isfile(a):
@@ -88,7 +91,8 @@ def sync_tree(src):
                 if fa.read() == fb.read():
                     continue
         os.makedirs(os.path.dirname(b), exist_ok=True)
-        shutil.copy2(a, b)
+        shutil.copyfile(a, b)
+        shutil.copymode(a, b)
 
 
 def run(cmd, cwd, log):
@@ -142,7 +146,15 @@ def classify(failed):
     return "survived", []
 
 
+def interrupted(signum, frame):
+    raise KeyboardInterrupt
+
+
 def main():
+    # SIGTERM (a killed make, a closed terminal) unwinds like Ctrl-C, so the scratch copy is
+    # restored by the finally below instead of left mutated.
+    signal.signal(signal.SIGTERM, interrupted)
+    signal.signal(signal.SIGHUP, interrupted)
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--work", default=os.path.join(ROOT, "build-mutate"),
                     help="scratch folder: WORK/src (the copied tree), WORK/src/build, WORK/NAME.log")
