@@ -25,7 +25,8 @@
 # crystal (--wake-tol 1e-4, docs/MODEL.md), which LAMMPS does not have. CLIP=1 clips the normal
 # force at zero in both (demrun --clip, LAMMPS limit_damping), which gives them the same Coulomb
 # bound, mu max(F_n, 0): the scene is then the clipped one, and the wall links' dashpot and the
-# dormant crystal are what differs.
+# dormant crystal are what differs. LAW=hertz runs both with Hertz-Mindlin instead (demrun
+# --normal hertz --tangential mindlin, LAMMPS gran/hertz/history, the same coefficients).
 #
 # Environment: BIN (build/bin), LMP (lmp; installed with apt-get when missing), SEEDS (3), SEED0
 # (11), CLIP (0), WORK (runs/lammps-crosscheck, or runs/lammps-crosscheck-clip with CLIP=1: runs
@@ -41,8 +42,12 @@ die() { echo "lammps_analysis: $*" >&2; exit 1; }
 BIN=$(cd "${BIN:-build/bin}" 2>/dev/null && pwd) || die "no ${BIN:-build/bin} (build the tools, or set BIN)"
 LMP=${LMP:-lmp}; SEEDS=${SEEDS:-3}; SEED0=${SEED0:-11}; LENGTH=${LENGTH:-200}
 CLIP=${CLIP:-0}; BLOCKS=${BLOCKS:-4}
-case "$CLIP" in 0) clip_flag=(); WORK=${WORK:-runs/lammps-crosscheck} ;;
-                1) clip_flag=(--clip); WORK=${WORK:-runs/lammps-crosscheck-clip} ;;
+LAW=${LAW:-hooke}
+case "$LAW" in hooke) law_flag=(); law_var=0; law_dir= ;;
+               hertz) law_flag=(--normal hertz --tangential mindlin); law_var=1; law_dir=-hertz ;;
+               *) die "LAW is hooke or hertz, not '$LAW'" ;; esac
+case "$CLIP" in 0) clip_flag=(); WORK=${WORK:-runs/lammps-crosscheck$law_dir} ;;
+                1) clip_flag=(--clip); WORK=${WORK:-runs/lammps-crosscheck$law_dir-clip} ;;
                 *) die "CLIP is 0 or 1, not '$CLIP'" ;; esac
 WORK=$(mkdir -p "$WORK" && cd "$WORK" && pwd)
 OUT=${OUT:-$WORK/compare}
@@ -84,7 +89,7 @@ for s in $seeds; do
   if [ ! -e "demrun-s$s.h5" ]; then
     # shellcheck disable=SC2086
     /usr/bin/time -f "%U %S" -o "demrun-s$s.cpu" "$BIN/demrun" --jet "jet-s$s.h5" --wall wall.h5 \
-      --dt "$DT" --integrator vv --virial --frame-dt 1 --t-end "$T_END" --progress none "${clip_flag[@]}" ${DEMRUN_FLAGS:-} \
+      --dt "$DT" --integrator vv --virial --frame-dt 1 --t-end "$T_END" --progress none "${clip_flag[@]}" "${law_flag[@]}" ${DEMRUN_FLAGS:-} \
       -o "demrun-s$s.h5" || die "demrun failed on seed $s"
   fi
   echo "seed $s: demrun $(cpu "demrun-s$s.cpu") s CPU"
@@ -94,7 +99,7 @@ for s in $seeds; do
     /usr/bin/time -f "%U %S" -o "lammps-s$s.cpu" "$LMP" -in "$here/lammps/in.analysis" \
       -log "lammps-s$s.log" -screen none -var dir "$here/lammps" -var data "lammps-s$s.data" \
       -var t_end "$T_END" -var frame_start "$FRAME_START" -var exit_r "$exit_r" \
-      -var frames "lammps-s$s.frames" -var exits "lammps-s$s.exits" -var clip "$CLIP" || die "LAMMPS failed on seed $s (lammps-s$s.log)"
+      -var frames "lammps-s$s.frames" -var exits "lammps-s$s.exits" -var clip "$CLIP" -var hertz "$law_var" || die "LAMMPS failed on seed $s (lammps-s$s.log)"
     /usr/bin/time -f "%U %S" -o "convert-s$s.cpu" $PY "$here/lammps/dump_to_h5md.py" --jet "jet-s$s.h5" \
       --wall wall.h5 --frames "lammps-s$s.frames" --exits "lammps-s$s.exits" --log "lammps-s$s.log" \
       -o "lammps-s$s.h5" || die "converting seed $s failed"
@@ -135,7 +140,7 @@ done
 echo "blocks: $(printf "[%s] " "${blocks[@]}" | sed 's/ \([^ ]*\) [^ ]*]/, \1]/g')"
 
 echo
-echo "== demrun (velocity Verlet$([ "$CLIP" = 1 ] && echo ", --clip")) against LAMMPS =="
+echo "== demrun (velocity Verlet$([ "$CLIP" = 1 ] && echo ", --clip")$([ "$LAW" = hertz ] && echo ", Hertz-Mindlin")) against LAMMPS =="
 seedfiles() { for s in $seeds; do printf "%s " "$1-s$s.mesh.h5"; done; }
 blockfiles() { for s in $seeds; do for b in "${blocks[@]}"; do printf "%s " "$1-s$s-b${b%% *}.$2.h5"; done; done; }
 # shellcheck disable=SC2046

@@ -100,8 +100,9 @@ def run_parameters(log_path):
     m = re.search(r"^LAMMPS \((.*)\)$", log, re.M)
     version = f"LAMMPS ({m.group(1)})" if m else "LAMMPS"
     pair = last_command(log, "pair_style")
-    if pair[0] != "gran/hooke/history":
-        raise Bad(f"{log_path}: pair_style {pair[0]}, expected gran/hooke/history")
+    if pair[0] not in ("gran/hooke/history", "gran/hertz/history"):
+        raise Bad(f"{log_path}: pair_style {pair[0]}, expected gran/hooke/history or gran/hertz/history")
+    hertz = pair[0] == "gran/hertz/history"
     kn, kt, gamman, gammat, mu = map(float, pair[1:6])
     dampflag = int(pair[6])
     clip = int("limit_damping" in pair[7:])  # F_n = max(F_n, 0), as demrun --clip
@@ -129,8 +130,11 @@ def run_parameters(log_path):
     eta_n, eta_t = gamman * m / 2, gammat * m / 2 if dampflag else 0.0
     gamma = eta_n / m
     t_c = math.pi / math.sqrt(2 * kn / m - gamma ** 2)
-    return version, {
-        "engine": f"{version}, pair gran/hooke/history, bench/lammps/in.analysis",
+    law = {}
+    if hertz:  # as demrun --normal hertz --tangential mindlin; e and t_c depend on the speed
+        law = {"normal": "hertz", "tangential": "mindlin"}
+    params = {
+        "engine": f"{version}, pair {pair[0]}, bench/lammps/in.analysis",
         "kn": kn, "kt": kt, "eta_n": eta_n, "eta_t": eta_t, "mu": mu, "kp": kp, "eta_p": eta_p,
         "eta_p_links": 0.0, "link_spring": 2 * float(bond[1]), "dt": dt, "integrator": "vv",
         "e": math.exp(-gamma * t_c), "t_c": t_c, "t_end": round(steps * dt, 9), "clip": clip,
@@ -142,7 +146,11 @@ def run_parameters(log_path):
         "zone_radius": float(zone[6]), "z_min": float(zone[7]),
         "evaporate_every": int(evap[1]), "evaporate_radius": float(evap_zone[6]),
         "evaporate_z_min": float(evap_zone[7]),
+        **law,
     }
+    if hertz:
+        del params["e"], params["t_c"]
+    return version, params
 
 
 def time_of(step, dt):
