@@ -53,17 +53,34 @@ execute_process(COMMAND ${CMAKE_COMMAND} ${GRANJET_VERSION_ARGS})
 add_custom_target(granjet_version ALL COMMAND ${CMAKE_COMMAND} ${GRANJET_VERSION_ARGS}
                   BYPRODUCTS ${GRANJET_VERSION_HPP} VERBATIM)
 
-# The library: every .cpp under lib/ (one folder per layer, see ARCHITECTURE.md).
-file(GLOB_RECURSE GRANJET_LIB_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/lib/*.cpp)
-add_library(granjet STATIC ${GRANJET_LIB_SOURCES})
-add_dependencies(granjet granjet_version)
-target_include_directories(granjet PUBLIC ${CMAKE_SOURCE_DIR}/lib ${CMAKE_BINARY_DIR}/generated
-                           ${CLI11_INCLUDE})
-target_include_directories(granjet SYSTEM PUBLIC ${HDF5_INCLUDE_DIRS})
-target_link_libraries(granjet PUBLIC Eigen3::Eigen fmt::fmt ${HDF5_C_LIBRARIES} Threads::Threads)
+# The libraries: one per folder of lib/, each linked only to the layers below it, so that the
+# layers form a DAG (ARCHITECTURE.md, "Layers"; tests/cli/layers.sh checks every #include
+# against the same table):
+#   core <- io <- {scene, analysis, theory, dem}; {dem, scene} <- run; all of them <- cli <- tools
+# Every library sees lib/ (headers are named by folder, "dem/simulation.hpp").
+function(granjet_layer name)
+  file(GLOB srcs CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/lib/${name}/*.cpp)
+  add_library(granjet_${name} STATIC ${srcs})
+  target_link_libraries(granjet_${name} PUBLIC ${ARGN})
+endfunction()
+granjet_layer(core Eigen3::Eigen fmt::fmt Threads::Threads)
+target_include_directories(granjet_core PUBLIC ${CMAKE_SOURCE_DIR}/lib ${CMAKE_BINARY_DIR}/generated)
 if(OpenMP_CXX_FOUND)
-  target_link_libraries(granjet PUBLIC OpenMP::OpenMP_CXX)
+  target_link_libraries(granjet_core PUBLIC OpenMP::OpenMP_CXX)
 endif()
+granjet_layer(io granjet_core ${HDF5_C_LIBRARIES})
+target_include_directories(granjet_io SYSTEM PUBLIC ${HDF5_INCLUDE_DIRS})
+add_dependencies(granjet_io granjet_version)
+foreach(layer scene analysis theory dem)
+  granjet_layer(${layer} granjet_io)
+endforeach()
+granjet_layer(run granjet_dem granjet_scene)
+granjet_layer(cli granjet_run granjet_analysis granjet_theory)
+target_include_directories(granjet_cli PUBLIC ${CLI11_INCLUDE})
+add_dependencies(granjet_cli granjet_version)
+# All of them, for the tools and the tests.
+add_library(granjet INTERFACE)
+target_link_libraries(granjet INTERFACE granjet_cli)
 
 # The tools: one thin main per file in tools/.
 file(GLOB GRANJET_TOOLS CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tools/*.cpp)

@@ -57,6 +57,7 @@ granjet_cli_test("slurm" slurm)            # a one-machine Slurm cluster: srun -
 granjet_cli_test("slurm cost" slurm_cost)  # the estimate for make -j and for WORKERS=N workers
 granjet_cli_test("laws" laws)              # --normal/--tangential: defaults as before, refusals, Hertz resume/threads/--config bitwise
 granjet_cli_test("hertz lammps" hertz_lammps)  # a Hertz collision: e, t_c as LAMMPS gran/hertz/history (skipped without lmp)
+granjet_cli_test("layers" layers)          # each folder of lib/ includes only the layers below it (ARCHITECTURE.md)
 
 add_custom_target(golden-update
   COMMAND ${GRANJET_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/golden/golden.py update

@@ -5,7 +5,7 @@
 #include "core/error.hpp"
 #include "io/atomic.hpp"
 #include "dem/laws.hpp"
-#include "dem/run.hpp"
+#include "run/demrun.hpp"
 
 namespace {
 // The options a resumed run accepts: where it writes, how far it goes, how it reports.

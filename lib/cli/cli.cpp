@@ -6,12 +6,9 @@
 #include <iostream>
 #include <string_view>
 
-#ifdef _OPENMP
-#include <omp.h>
-#endif
-
 #include "cli/config.hpp"
 #include "core/error.hpp"
+#include "core/threads.hpp"
 #include "granjet/version.hpp"
 
 namespace gj::cli {
@@ -145,21 +142,9 @@ CLI::Option* add_threads(CLI::App& app, int& threads) {
       ->capture_default_str();
 }
 
-int cores() {
-#ifdef _OPENMP
-  return omp_get_num_procs();
-#else
-  return 1;
-#endif
-}
+int cores() { return gj::cores(); }
 
-void set_threads(int threads) {
-#ifdef _OPENMP
-  omp_set_num_threads(threads > 0 ? threads : cores());
-#else
-  (void)threads;
-#endif
-}
+void set_threads(int threads) { gj::set_threads(threads); }
 
 int threads_default(int fallback) {
   const char* env = std::getenv("SLURM_CPUS_PER_TASK");

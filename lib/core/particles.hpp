@@ -8,6 +8,10 @@
 
 namespace gj {
 
+// The largest position coordinate a run accepts [d]: far beyond any scene, and far from the
+// magnitudes where the cell list's integer cell coordinates overflow (demrun's check_state).
+inline constexpr double kPositionBound = 1e6;
+
 struct ParticleSet {
   Eigen::Matrix3Xd position;
   Eigen::Matrix3Xd velocity;

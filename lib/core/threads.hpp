@@ -15,6 +15,22 @@ inline int max_threads() {
 #endif
 }
 
+// The cores this process may run on (OpenMP's count).
+inline int cores() {
+#ifdef _OPENMP
+  return omp_get_num_procs();
+#else
+  return 1;
+#endif
+}
+
+// The threads of the parallel regions from now on (--threads); 0 means all cores.
+inline void set_threads([[maybe_unused]] int threads) {
+#ifdef _OPENMP
+  omp_set_num_threads(threads > 0 ? threads : cores());
+#endif
+}
+
 // Within a scope, parallel regions get `n` threads; the setting before is restored at its end.
 class ThreadLimit {
  public:

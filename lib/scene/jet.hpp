@@ -16,11 +16,11 @@ namespace gj::scene {
 
 inline constexpr double kPhiFcc = 0.74048048969306104;  // pi / (3 sqrt 2)
 
-// demrun refuses a jet with a position coordinate beyond 1e6 d (check_state in lib/dem/run.cpp:
-// the cell list's integer coordinates). jetgen keeps every grain inside it: the lowest surface
+// demrun refuses a jet with a position coordinate beyond 1e6 d (gj::kPositionBound, check_state
+// in lib/dem/checkpoint.cpp: the cell list's integer coordinates). jetgen keeps every grain inside it: the lowest surface
 // at --gap and the jet's extent along z (--length, or the length --count takes) must end by
 // kMaxTop, so that the highest centre, below gap + length + 1/2, stays within the bound.
-inline constexpr double kPositionBound = 1e6;
+using gj::kPositionBound;
 inline constexpr double kMaxTop = kPositionBound - 1;  // gap + length <= 999999 d
 
 struct JetSpec {

@@ -1,5 +1,7 @@
 #pragma once
-// demrun: read a jet (and a wall), run the DEM, write the trajectory (docs/FORMAT.md).
+// demrun: read a jet (and a wall) or a checkpoint, run the DEM, write the trajectory
+// (docs/FORMAT.md). The driver above lib/dem and lib/scene: it reads the scene files, checks
+// them, and hands plain particle sets to the simulation.
 #include <optional>
 #include <string>
 
