@@ -115,6 +115,137 @@ void check_finite_positive(double v, const char* opt, bool allow_zero = false) {
     fail("{} {:g} is out of range: must be {}", opt, v, allow_zero ? ">= 0" : "> 0");
 }
 
+// What a run starts from: its setup, the files it reads (open until its output is written)
+// and the particles they give.
+struct Inputs {
+  Setup set;
+  struct Files {
+    std::optional<io::InputFile> ck_in, jet_in, wall_in;
+  } files;
+  Parameters ck_state;  // /checkpoint's attributes, read once when resuming
+  ParticleSet grains;
+  std::optional<WallInput> wall;
+};
+
+// --resume: the setup and scene recorded in the checkpoint, checked as a fresh run's would be.
+void read_resumed(const RunOptions& opt, Inputs& in) {
+
+  Setup& set = in.set;
+  std::optional<io::InputFile>& ck_in = in.files.ck_in;
+  Parameters& ck_state = in.ck_state;
+  ParticleSet& grains = in.grains;
+  std::optional<WallInput>& wall = in.wall;
+  ck_in.emplace(opt.resume);
+  if (!ck_in->has("checkpoint")) fail("{}: not a demrun checkpoint (no /checkpoint group)", opt.resume);
+  const Parameters p = ck_in->parameters("demrun");
+  const std::string where = opt.resume + ": /parameters/demrun";
+  set.params = resolved_from(p, where);
+  set.t_end = opt.t_end.value_or(p.real("t_end", where));
+  set.frame_dt = p.real("frame_dt", where);
+  set.frame_every = p.integer("frame_every", where);
+  set.zone = {p.real("zone_radius", where), p.real("z_min", where)};
+  set.virial = p.integer("virial", where) != 0;
+  set.virial_wall = !p.has("virial_wall") || p.integer("virial_wall", where) != 0;
+  set.float32 = p.integer("float32", where) != 0;
+  set.overlap_limit = p.real("overlap_limit", where);
+  // The stored values are checked as a fresh run's would be: a damaged checkpoint must not
+  // divide by zero (frame_every), step for ever (dt) or step beyond the stability bound.
+  {
+    const auto& r = set.params;
+    for (const double v : {r.kn, r.eta_n, r.kt, r.eta_t, r.mu, r.kp, r.eta_p, r.dt, r.skin, set.frame_dt,
+                           set.overlap_limit, r.gravity[0], r.gravity[1], r.gravity[2]})
+      if (!std::isfinite(v)) fail("{}: a non-finite value", where);
+    if (!(r.kn > 0 && r.eta_n >= 0 && r.kt >= 0 && r.eta_t >= 0 && r.mu >= 0 && r.kp >= 0 && r.eta_p >= 0 &&
+          r.skin > 0 && set.overlap_limit > 0 && (r.tangential == "none" || r.kt > 0) &&
+          std::isfinite(r.dt_overlap) && r.dt_overlap > 0 && r.dt_overlap <= 0.5))
+      fail("{}: a contact parameter out of range", where);
+    // The bound as the law gives it (an unknown law: InputError naming the record).
+    std::unique_ptr<ContactModel> law;
+    try {
+      law = contact_model(r);
+    } catch (const UsageError& e) {
+      fail("{}: {}", where, e.what());
+    }
+    if (law->linear() != r.linear) fail("{}: dt_overlap does not match the law {}", where, r.normal);
+    const double bound = stability_bound(r, ck_in->has("particles/wall"));
+    if (!(r.dt > 0 && r.dt <= bound))
+      fail("{}: dt {:g} is not in (0, the stability bound]", where, r.dt);
+    if (set.frame_every < 1) fail("{}: frame_every {} must be >= 1", where, set.frame_every);
+    if (!(set.t_end > 0 && set.t_end / r.dt < 1e15)) fail("{}: t_end {:g} is out of range", where, set.t_end);
+  }
+  ck_state = h5::read_attrs(h5::open_group(ck_in->root(), "checkpoint"));
+  const Parameters& c = ck_state;
+  const auto ng = static_cast<Eigen::Index>(c.integer("n_grains", opt.resume));
+  if (ng < 1 || c.integer("n_wall", opt.resume) < 0)
+    fail("{}: /checkpoint n_grains {} and n_wall {} out of range", opt.resume, ng, c.integer("n_wall", opt.resume));
+  grains.position = read_checkpoint_matrix(*ck_in, "x", ng + c.integer("n_wall", opt.resume)).leftCols(ng);
+  grains.velocity.setZero(3, ng);
+  if (ck_in->has("particles/wall")) {
+    const auto topo = scene::read_wall_topology(*ck_in);
+    wall = WallInput{topo.particles.position, Eigen::Matrix3Xd::Zero(3, topo.particles.size()),
+                     topo.particles.position, topo.links, topo.rest_length};
+  }
+}
+
+// A fresh run: the options, the jet and the wall, checked before any output exists.
+void read_fresh(const RunOptions& opt, Inputs& in) {
+  Setup& set = in.set;
+  std::optional<io::InputFile>& jet_in = in.files.jet_in;
+  std::optional<io::InputFile>& wall_in = in.files.wall_in;
+  ParticleSet& grains = in.grains;
+  std::optional<WallInput>& wall = in.wall;
+  jet_in.emplace(opt.jet);
+  // A trajectory holds grains that already left the run (scattered): started again, they
+  // would fly once more. A run goes on from its checkpoint instead.
+  if (jet_in->maybe_parameters("demrun"))
+    fail("{}: is a demrun trajectory, not a jet (continue a run with --resume CHECKPOINT)", opt.jet);
+  grains = jet_in->particles("grains");
+  if (!std::isfinite(opt.overlap_limit) || opt.overlap_limit <= 0 || opt.overlap_limit > 0.5)
+    fail("--overlap-limit {:g} is out of range: must be in (0, 0.5] d", opt.overlap_limit);
+  // (the guard's limit: the largest overlap, where a Hertzian contact is at its stiffest)
+  set.params = opt.params.resolve(!opt.wall.empty(), opt.overlap_limit);
+  set.t_end = opt.t_end.value_or(250.0);
+  set.frame_dt = opt.frame_dt;
+  check_finite_positive(set.frame_dt, "--frame-dt");
+  set.frame_every = std::max<std::int64_t>(1, std::llround(set.frame_dt / set.params.dt));
+  if (set.frame_dt < set.params.dt * 0.999)
+    fail("--frame-dt {:g} is shorter than the time step {:g}", set.frame_dt, set.params.dt);
+  check_finite_positive(opt.margin_r, "--margin-r", true);
+  check_finite_positive(opt.margin_z, "--margin-z", true);
+  set.overlap_limit = opt.overlap_limit;
+  set.virial = opt.virial;
+  set.virial_wall = opt.virial_wall;
+  set.float32 = opt.float32;
+  if (!opt.wall.empty()) {
+    wall_in.emplace(opt.wall);
+    const auto topo = scene::read_wall_topology(*wall_in);
+    double r_tar = 0;
+    for (Eigen::Index q = 0; q < topo.particles.size(); ++q)
+      r_tar = std::max(r_tar, topo.particles.position.col(q).head<2>().norm());
+    if (const auto* r = topo.params.find("radius")) r_tar = std::get<double>(*r);
+    set.zone = {r_tar + opt.margin_r, -opt.margin_z};
+    wall = WallInput{topo.particles.position, topo.particles.velocity, topo.particles.position,
+                     topo.links, topo.rest_length};
+  }
+  if (opt.zone_radius) {
+    check_finite_positive(*opt.zone_radius, "--zone-radius");
+    set.zone.radius = *opt.zone_radius;
+  }
+  if (!wall && !opt.zone_radius) set.zone = Zone{};  // no target: grains fly until --t-end
+  if (set.params.tangential == "none" && grains.angular_velocity) grains.angular_velocity.reset();
+
+  check_state(grains.position, opt.jet + ": /particles/grains/position");
+  check_state(grains.velocity, opt.jet + ": /particles/grains/velocity");
+  if (grains.angular_velocity)
+    check_state(*grains.angular_velocity, opt.jet + ": /particles/grains/angular_velocity", HUGE_VAL);
+  if (wall) {
+    check_state(wall->position, opt.wall + ": /particles/wall/anchor");
+    check_state(wall->velocity, opt.wall + ": /particles/wall/velocity");
+  }
+  check_start_overlaps(grains.position, wall ? wall->position : Eigen::Matrix3Xd(3, 0), set.overlap_limit,
+                       opt.jet, opt.wall);
+}
+
 }  // namespace
 
 void run_demrun(const RunOptions& opt, const io::Provenance& prov) {
@@ -135,117 +266,17 @@ void run_demrun(const RunOptions& opt, const io::Provenance& prov) {
                  "(spinning before they yield), so this run will be slower than with --threads %d\n",
                  prov.tool.c_str(), opt.threads, cores, cores);
 
-  Setup set;
-  std::optional<io::InputFile> ck_in, jet_in, wall_in;
-  Parameters ck_state;  // /checkpoint's attributes, read once when resuming
-  ParticleSet grains;
-  std::optional<WallInput> wall;
+  Inputs in;
+  if (resuming)
+    read_resumed(opt, in);
+  else
+    read_fresh(opt, in);
+  Setup& set = in.set;
+  auto& [ck_in, jet_in, wall_in] = in.files;
+  const Parameters& ck_state = in.ck_state;
+  ParticleSet& grains = in.grains;
+  std::optional<WallInput>& wall = in.wall;
 
-  if (resuming) {
-    ck_in.emplace(opt.resume);
-    if (!ck_in->has("checkpoint")) fail("{}: not a demrun checkpoint (no /checkpoint group)", opt.resume);
-    const Parameters p = ck_in->parameters("demrun");
-    const std::string where = opt.resume + ": /parameters/demrun";
-    set.params = resolved_from(p, where);
-    set.t_end = opt.t_end.value_or(p.real("t_end", where));
-    set.frame_dt = p.real("frame_dt", where);
-    set.frame_every = p.integer("frame_every", where);
-    set.zone = {p.real("zone_radius", where), p.real("z_min", where)};
-    set.virial = p.integer("virial", where) != 0;
-    set.virial_wall = !p.has("virial_wall") || p.integer("virial_wall", where) != 0;
-    set.float32 = p.integer("float32", where) != 0;
-    set.overlap_limit = p.real("overlap_limit", where);
-    // The stored values are checked as a fresh run's would be: a damaged checkpoint must not
-    // divide by zero (frame_every), step for ever (dt) or step beyond the stability bound.
-    {
-      const auto& r = set.params;
-      for (const double v : {r.kn, r.eta_n, r.kt, r.eta_t, r.mu, r.kp, r.eta_p, r.dt, r.skin, set.frame_dt,
-                             set.overlap_limit, r.gravity[0], r.gravity[1], r.gravity[2]})
-        if (!std::isfinite(v)) fail("{}: a non-finite value", where);
-      if (!(r.kn > 0 && r.eta_n >= 0 && r.kt >= 0 && r.eta_t >= 0 && r.mu >= 0 && r.kp >= 0 && r.eta_p >= 0 &&
-            r.skin > 0 && set.overlap_limit > 0 && (r.tangential == "none" || r.kt > 0) &&
-            std::isfinite(r.dt_overlap) && r.dt_overlap > 0 && r.dt_overlap <= 0.5))
-        fail("{}: a contact parameter out of range", where);
-      // The bound as the law gives it (an unknown law: InputError naming the record).
-      std::unique_ptr<ContactModel> law;
-      try {
-        law = contact_model(r);
-      } catch (const UsageError& e) {
-        fail("{}: {}", where, e.what());
-      }
-      if (law->linear() != r.linear) fail("{}: dt_overlap does not match the law {}", where, r.normal);
-      const double bound = stability_bound(r, ck_in->has("particles/wall"));
-      if (!(r.dt > 0 && r.dt <= bound))
-        fail("{}: dt {:g} is not in (0, the stability bound]", where, r.dt);
-      if (set.frame_every < 1) fail("{}: frame_every {} must be >= 1", where, set.frame_every);
-      if (!(set.t_end > 0 && set.t_end / r.dt < 1e15)) fail("{}: t_end {:g} is out of range", where, set.t_end);
-    }
-    ck_state = h5::read_attrs(h5::open_group(ck_in->root(), "checkpoint"));
-    const Parameters& c = ck_state;
-    const auto ng = static_cast<Eigen::Index>(c.integer("n_grains", opt.resume));
-    if (ng < 1 || c.integer("n_wall", opt.resume) < 0)
-      fail("{}: /checkpoint n_grains {} and n_wall {} out of range", opt.resume, ng, c.integer("n_wall", opt.resume));
-    grains.position = read_checkpoint_matrix(*ck_in, "x", ng + c.integer("n_wall", opt.resume)).leftCols(ng);
-    grains.velocity.setZero(3, ng);
-    if (ck_in->has("particles/wall")) {
-      const auto topo = scene::read_wall_topology(*ck_in);
-      wall = WallInput{topo.particles.position, Eigen::Matrix3Xd::Zero(3, topo.particles.size()),
-                       topo.particles.position, topo.links, topo.rest_length};
-    }
-  } else {
-    jet_in.emplace(opt.jet);
-    // A trajectory holds grains that already left the run (scattered): started again, they
-    // would fly once more. A run goes on from its checkpoint instead.
-    if (jet_in->maybe_parameters("demrun"))
-      fail("{}: is a demrun trajectory, not a jet (continue a run with --resume CHECKPOINT)", opt.jet);
-    grains = jet_in->particles("grains");
-    if (!std::isfinite(opt.overlap_limit) || opt.overlap_limit <= 0 || opt.overlap_limit > 0.5)
-      fail("--overlap-limit {:g} is out of range: must be in (0, 0.5] d", opt.overlap_limit);
-    // (the guard's limit: the largest overlap, where a Hertzian contact is at its stiffest)
-    set.params = opt.params.resolve(!opt.wall.empty(), opt.overlap_limit);
-    set.t_end = opt.t_end.value_or(250.0);
-    set.frame_dt = opt.frame_dt;
-    check_finite_positive(set.frame_dt, "--frame-dt");
-    set.frame_every = std::max<std::int64_t>(1, std::llround(set.frame_dt / set.params.dt));
-    if (set.frame_dt < set.params.dt * 0.999)
-      fail("--frame-dt {:g} is shorter than the time step {:g}", set.frame_dt, set.params.dt);
-    check_finite_positive(opt.margin_r, "--margin-r", true);
-    check_finite_positive(opt.margin_z, "--margin-z", true);
-    set.overlap_limit = opt.overlap_limit;
-    set.virial = opt.virial;
-    set.virial_wall = opt.virial_wall;
-    set.float32 = opt.float32;
-    if (!opt.wall.empty()) {
-      wall_in.emplace(opt.wall);
-      const auto topo = scene::read_wall_topology(*wall_in);
-      double r_tar = 0;
-      for (Eigen::Index q = 0; q < topo.particles.size(); ++q)
-        r_tar = std::max(r_tar, topo.particles.position.col(q).head<2>().norm());
-      if (const auto* r = topo.params.find("radius")) r_tar = std::get<double>(*r);
-      set.zone = {r_tar + opt.margin_r, -opt.margin_z};
-      wall = WallInput{topo.particles.position, topo.particles.velocity, topo.particles.position,
-                       topo.links, topo.rest_length};
-    }
-    if (opt.zone_radius) {
-      check_finite_positive(*opt.zone_radius, "--zone-radius");
-      set.zone.radius = *opt.zone_radius;
-    }
-    if (!wall && !opt.zone_radius) set.zone = Zone{};  // no target: grains fly until --t-end
-    if (set.params.tangential == "none" && grains.angular_velocity) grains.angular_velocity.reset();
-  }
-
-  if (!resuming) {
-    check_state(grains.position, opt.jet + ": /particles/grains/position");
-    check_state(grains.velocity, opt.jet + ": /particles/grains/velocity");
-    if (grains.angular_velocity)
-      check_state(*grains.angular_velocity, opt.jet + ": /particles/grains/angular_velocity", HUGE_VAL);
-    if (wall) {
-      check_state(wall->position, opt.wall + ": /particles/wall/anchor");
-      check_state(wall->velocity, opt.wall + ": /particles/wall/velocity");
-    }
-    check_start_overlaps(grains.position, wall ? wall->position : Eigen::Matrix3Xd(3, 0), set.overlap_limit,
-                         opt.jet, opt.wall);
-  }
   // A step count no machine gets through (a --dt typed in the wrong unit) is refused; a very
   // long run is said so before it starts.
   if (const double steps = set.t_end / set.params.dt; steps > kMaxSteps)
