@@ -78,6 +78,19 @@ granjet_layer(run granjet_dem granjet_scene)
 granjet_layer(cli granjet_run granjet_analysis granjet_theory)
 target_include_directories(granjet_cli PUBLIC ${CLI11_INCLUDE})
 add_dependencies(granjet_cli granjet_version)
+# The build checks the includes against the same table first (tests/cli/layers.sh --check), so
+# that an include against the grain stops it before any library compiles.
+file(GLOB_RECURSE GRANJET_LAYER_FILES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/lib/*.hpp
+     ${CMAKE_SOURCE_DIR}/lib/*.cpp ${CMAKE_SOURCE_DIR}/lib/*.in ${CMAKE_SOURCE_DIR}/tools/*.cpp)
+add_custom_command(OUTPUT ${CMAKE_BINARY_DIR}/layers.stamp
+  COMMAND bash ${CMAKE_SOURCE_DIR}/tests/cli/layers.sh --check ${CMAKE_SOURCE_DIR}
+  COMMAND ${CMAKE_COMMAND} -E touch ${CMAKE_BINARY_DIR}/layers.stamp
+  DEPENDS ${GRANJET_LAYER_FILES} ${CMAKE_SOURCE_DIR}/tests/cli/layers.sh
+  COMMENT "Checking the includes of lib/ and tools/ against the layers" VERBATIM)
+add_custom_target(granjet_layers DEPENDS ${CMAKE_BINARY_DIR}/layers.stamp)
+foreach(layer core io scene analysis theory dem run cli)
+  add_dependencies(granjet_${layer} granjet_layers)
+endforeach()
 # All of them, for the tools and the tests.
 add_library(granjet INTERFACE)
 target_link_libraries(granjet INTERFACE granjet_cli)

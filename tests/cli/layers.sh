@@ -7,8 +7,8 @@
 # with ".." fails the test, each printed as FILE:LINE: TEXT. The check is then run on copies of
 # lib/ with one forbidden include added, which it must refuse, so that it cannot pass vacuously.
 # usage: layers.sh BIN_DIR WORK_DIR PYTHON   (BIN_DIR and PYTHON are not used)
+#        layers.sh --check ROOT                (the tree's check alone: the build runs it)
 root=$(cd "$(dirname "$0")/../.." && pwd)
-source "$(dirname "$0")/common.sh"
 
 # folder: the folders it may include ("granjet" is the generated version header, core's).
 allowed() {
@@ -75,6 +75,13 @@ check() {
       END { exit bad }' || found=1
   [ "$found" = 0 ]
 }
+
+if [ "${1:-}" = --check ]; then
+  check "$2/lib" "$2/tools" && exit 0
+  echo "layers: an include against the layers of lib/ (ARCHITECTURE.md, \"Layers\")" >&2
+  exit 1
+fi
+source "$(dirname "$0")/common.sh"
 
 # The tree as it is.
 if out=$(check "$root/lib" "$root/tools"); then ok; else bad "includes against the layers:"; echo "$out"; fi
