@@ -13,7 +13,7 @@ namespace {
 
 // How a key of a tool's /parameters/<tool> record that is not simply an option is read back.
 // The table must follow what the tools record (lib/scene/*.cpp, lib/dem/params.cpp
-// as_parameters, lib/dem/run.cpp setup_parameters, lib/analysis/*.cpp, lib/theory/fitkin.cpp):
+// as_parameters, lib/run/demrun.cpp setup_parameters, lib/analysis/*.cpp, lib/theory/fitkin.cpp):
 // tests/cli/config.sh gives each tool its own record and fails on a key missing here.
 enum class Rule {
   derived,   // not an option: ignored (a trailing '*' matches any suffix)

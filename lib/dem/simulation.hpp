@@ -1,7 +1,7 @@
 #pragma once
 // One DEM run in memory: the system, its force engine, the integrator, neighbour-list upkeep,
-// scattering and the guards. No I/O here (lib/dem/run.cpp writes files), so tests drive it
-// directly: two grains, a lattice, a jet.
+// scattering and the guards. No I/O here (lib/run/demrun.cpp reads and writes the files), so
+// tests drive it directly: two grains, a lattice, a jet.
 //
 // Integrators (docs/MODEL.md, "Time integration"), applied to grains in flight and wall particles:
 //  ab2  v(t+dt) = v + dt (3/2 a(t) - 1/2 a(t-dt)),  x(t+dt) = x + dt (3/2 v(t) - 1/2 v(t-dt)),
