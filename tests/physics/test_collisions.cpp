@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "dem/simulation.hpp"
+#include "../support/two_grains.hpp"
 
 using namespace gj::dem;
 using Eigen::Vector3d;
@@ -26,15 +27,7 @@ DemParams::Resolved params(double mu = 0.0, std::optional<double> dt = std::null
   return p.resolve(false);
 }
 
-gj::ParticleSet two_grains(const Vector3d& x1, const Vector3d& v1, const Vector3d& x2, const Vector3d& v2) {
-  gj::ParticleSet g;
-  g.resize(2);
-  g.position.col(0) = x1;
-  g.velocity.col(0) = v1;
-  g.position.col(1) = x2;
-  g.velocity.col(1) = v2;
-  return g;
-}
+using gj::test::two_grains;
 
 struct Collision {
   double e_n;          // -g_n after / g_n before

@@ -11,6 +11,7 @@
 #include "dem/law_hertz_mindlin.hpp"
 #include "dem/laws.hpp"
 #include "dem/simulation.hpp"
+#include "../support/two_grains.hpp"
 
 using namespace gj::dem;
 using Eigen::Vector3d;
@@ -28,15 +29,7 @@ DemParams::Resolved hertz(double mu, std::optional<double> eta_n = std::nullopt,
   return p.resolve(false);
 }
 
-gj::ParticleSet two_grains(const Vector3d& x1, const Vector3d& v1, const Vector3d& x2, const Vector3d& v2) {
-  gj::ParticleSet g;
-  g.resize(2);
-  g.position.col(0) = x1;
-  g.velocity.col(0) = v1;
-  g.position.col(1) = x2;
-  g.velocity.col(1) = v2;
-  return g;
-}
+using gj::test::two_grains;
 
 struct Outcome {
   double e_n, t_c, ke_before, ke_after;
