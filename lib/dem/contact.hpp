@@ -28,6 +28,19 @@ struct ContactGeometry {
   double r_eff;    // R_i R_j/(R_i + R_j): d/4 for equal spheres
 };
 
+// A tangential spring carried from the last step, turned into the current tangent plane
+// (normal n) with its length kept: what every history-carrying tangential law does first.
+// V: Vec3, or V4 (vec4.hpp).
+template <class V>
+inline void rotate_into_tangent_plane(V& spring, const V& n) {
+  const double len2 = dot(spring, spring);
+  if (len2 > 0) {
+    spring -= dot(spring, n) * n;
+    const double proj2 = dot(spring, spring);
+    if (proj2 > 0) spring *= std::sqrt(len2 / proj2);
+  }
+}
+
 // A linearised pair contact, the relative coordinate obeying m_eff x'' = -k x - c x' (per
 // contact: k = dF_n/d delta, c = -dF_n/d g_n, at a stated overlap). The dt bound and the
 // default dt are computed from it (params.cpp).

@@ -55,12 +55,7 @@ struct Mindlin {
 
   template <class V>
   V operator()(V& spring, const ContactGeometry<V>& g, double f_n, double dt) const {
-    const double len2 = dot(spring, spring);
-    if (len2 > 0) {
-      spring -= dot(spring, g.n) * g.n;
-      const double proj2 = dot(spring, spring);
-      if (proj2 > 0) spring *= std::sqrt(len2 / proj2);
-    }
+    rotate_into_tangent_plane(spring, g.n);
     spring += g.g_t * dt;
     const double s = std::sqrt(g.overlap * g.r_eff);
     V f = -s * (kt * spring + eta_t * g.g_t);

@@ -68,13 +68,7 @@ struct CundallStrack {
   }
   template <class V>
   V operator()(V& spring, const V& n, const V& g_t, double f_n, double dt) const {
-    // Rotate the spring into the current tangent plane, keeping its length.
-    const double len2 = dot(spring, spring);
-    if (len2 > 0) {
-      spring -= dot(spring, n) * n;
-      const double proj2 = dot(spring, spring);
-      if (proj2 > 0) spring *= std::sqrt(len2 / proj2);
-    }
+    rotate_into_tangent_plane(spring, n);
     spring += g_t * dt;
     V f = -kt * spring - eta_t * g_t;
     const double cap = mu * std::max(f_n, 0.0);
