@@ -8,3 +8,17 @@ ok()  { pass=$((pass + 1)); }
 bad() { fail=$((fail + 1)); echo "FAIL: $*"; }
 # The last line of a script: prints the counts and sets the exit status.
 summary() { echo "$1: $pass passed, $fail failed"; [ "$fail" = 0 ]; }
+
+# A refusal: exit STATUS, one stderr line matching PATTERN, no out.h5 and no temporary left.
+# (Scripts whose refusals need other checks define their own expect after sourcing this.)
+expect() {  # STATUS PATTERN CMD...: exit status, one stderr line matching PATTERN, no out.h5
+  local want=$1 pat=$2; shift 2
+  rm -f out.h5
+  "$@" >/dev/null 2>stderr.txt; local got=$?
+  [ "$got" = "$want" ] || { bad "exit $got, wanted $want: $*"; cat stderr.txt; return; }
+  [ "$(wc -l <stderr.txt)" = 1 ] || { bad "stderr is not one line: $*"; cat stderr.txt; return; }
+  grep -q -- "$pat" stderr.txt || { bad "stderr lacks '$pat': $*"; cat stderr.txt; return; }
+  [ ! -e out.h5 ] || { bad "output left behind: $*"; return; }
+  [ -z "$(ls -A | grep '\.tmp\.')" ] || { bad "temporary left behind: $*"; return; }
+  ok
+}

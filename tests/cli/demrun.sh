@@ -3,17 +3,6 @@
 # output without spins, restart and thread determinism, SIGINT keeps frames and a checkpoint.
 # usage: demrun.sh BIN_DIR WORK_DIR PYTHON
 source "$(dirname "$0")/common.sh"
-expect() {  # STATUS PATTERN CMD...: exit status, one stderr line matching PATTERN, no out.h5
-  local want=$1 pat=$2; shift 2
-  rm -f out.h5
-  "$@" >/dev/null 2>stderr.txt; local got=$?
-  [ "$got" = "$want" ] || { bad "exit $got, wanted $want: $*"; cat stderr.txt; return; }
-  [ "$(wc -l <stderr.txt)" = 1 ] || { bad "stderr is not one line: $*"; cat stderr.txt; return; }
-  grep -q -- "$pat" stderr.txt || { bad "stderr lacks '$pat': $*"; cat stderr.txt; return; }
-  [ ! -e out.h5 ] || { bad "output left behind: $*"; return; }
-  [ -z "$(ls -A | grep '\.tmp\.')" ] || { bad "temporary left behind: $*"; return; }
-  ok
-}
 D="$bin/demrun"
 "$bin/jetgen" --diameter 4 --length 12 --fill 0.9 --seed 4 -o jet.h5 || exit 1
 "$bin/wallgen" --diameter 9 -o wall.h5 || exit 1

@@ -8,16 +8,6 @@
 # usage: laws.sh BIN_DIR WORK_DIR PYTHON
 src=$(cd "$(dirname "$0")/../.." && pwd)
 source "$(dirname "$0")/common.sh"
-expect() {  # STATUS PATTERN CMD...: exit status, one stderr line matching PATTERN, no out.h5
-  local want=$1 pat=$2; shift 2
-  rm -f out.h5
-  "$@" >/dev/null 2>stderr.txt; local got=$?
-  [ "$got" = "$want" ] || { bad "exit $got, wanted $want: $*"; cat stderr.txt; return; }
-  [ "$(wc -l <stderr.txt)" = 1 ] || { bad "stderr is not one line: $*"; cat stderr.txt; return; }
-  grep -q -- "$pat" stderr.txt || { bad "stderr lacks '$pat': $*"; cat stderr.txt; return; }
-  [ ! -e out.h5 ] || { bad "output left behind: $*"; return; }
-  ok
-}
 # same A B: every dataset of A and B equal, bit for bit
 same() {
   "$py" - "$@" <<'PY'
