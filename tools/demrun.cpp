@@ -10,7 +10,7 @@
 namespace {
 // The options a resumed run accepts: where it writes, how far it goes, how it reports.
 const std::set<std::string> kResumable = {"--resume", "--t-end",    "--checkpoint", "--checkpoint-dt",
-                                          "--output", "--progress", "--threads",    "--config"};
+                                          "--output", "--progress", "--threads",    "--thread-policy", "--config"};
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -90,6 +90,10 @@ int main(int argc, char** argv) {
                    "notes, warnings and errors); all but none end with a one-line summary")
         ->check(CLI::IsMember({"auto", "bar", "log", "none"}))->capture_default_str();
     o_threads = add_threads(app, o.threads);
+    app.add_option("--thread-policy", o.thread_policy,
+                   "adaptive: times the steps and runs them on one thread while that is faster (another program "
+                   "busy on a core); fixed: always all --threads. Bitwise the same results")
+        ->check(CLI::IsMember({"adaptive", "fixed"}))->capture_default_str();
   };
   auto run = [&](const gj::io::Provenance& prov) {
     // A resumed run takes its scene and parameters from the checkpoint: any other option would

@@ -1,6 +1,7 @@
 #include "dem/simulation.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
@@ -470,9 +471,13 @@ void Simulation::step() {
   const bool euler = !s_.has_history, ab2 = p_.integrator == Integrator::ab2, spin = s_.has_spin;
   // A short pair list is not worth sharing: the step then runs on one thread (bitwise the same
   // results; the several-thread path's fixed costs per step would exceed its gain).
+  // A longer one runs on the team or on one thread as team_choice_ has found faster (its steps
+  // timed for it).
   const bool share = s_.list.size() >= min_pairs_per_thread_ * static_cast<std::size_t>(max_threads());
   if (!share && max_threads() > 1) ++unshared_steps_;
-  const ThreadLimit team(share ? max_threads() : 1);
+  const bool timed = share && max_threads() > 1 && team_choice_.adaptive();
+  const auto started = timed ? std::chrono::steady_clock::now() : std::chrono::steady_clock::time_point{};
+  const ThreadLimit team(share && team_choice_.team() ? max_threads() : 1);
   const int threads = max_threads();
   // AB2 and Euler write the new velocity over v(t - dt) and the next acceleration over a(t - dt):
   // the buffers are swapped first, so that s_.v, s_.a, s_.alpha are where the step's results go.
@@ -563,6 +568,7 @@ void Simulation::step() {
   const double reach = (builds_ == builds_before ? std::sqrt(ahead.d2) : 0.0) +
                        std::sqrt(3.0) * dt * ahead.speed * (1 + 1e-12) + 1e-12;
   list_holds_ = predict && wakes_ == wakes_before && reach < half_skin * (1 - 1e-9);
+  if (timed) team_choice_.record(std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count());
   check_guards();
 }
 

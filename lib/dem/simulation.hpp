@@ -21,6 +21,7 @@
 #include "dem/laws.hpp"
 #include "dem/params.hpp"
 #include "dem/system.hpp"
+#include "dem/team_choice.hpp"
 
 namespace gj::dem {
 
@@ -59,6 +60,10 @@ class Simulation {
   // results are bitwise the same; tests set 0 to take the several-thread path at any size.
   static constexpr std::size_t kMinPairsPerThread = 5000;
   void set_min_pairs_per_thread(std::size_t pairs) { min_pairs_per_thread_ = pairs; }
+  // Whether such a step always runs on the team (the default) or on whichever of the team and
+  // one thread the run measures faster (team_choice.hpp; demrun's --thread-policy adaptive).
+  void set_team_choice(const TeamChoice& choice) { team_choice_ = choice; }
+  [[nodiscard]] const TeamChoice& team_choice() const { return team_choice_; }
   void run_until(double t_end);  // steps while time < t_end - dt/2 and grains are in flight
 
   // The state. The dormant grains' positions are brought up to date first (they move only when
@@ -311,6 +316,7 @@ class Simulation {
   std::int64_t fused_steps_ = 0;
   std::size_t min_pairs_per_thread_ = kMinPairsPerThread;
   std::int64_t unshared_steps_ = 0;  // steps on one thread of several (min_pairs_per_thread_)
+  TeamChoice team_choice_;
   // The dormant crystal.
   bool wake_on_ = false;
   Eigen::Vector3d u_rigid_ = Eigen::Vector3d::Zero();   // the crystal's velocity

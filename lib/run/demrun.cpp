@@ -286,6 +286,7 @@ void run_demrun(const RunOptions& opt, const io::Provenance& prov) {
     std::fprintf(stderr, "%s: note: %.3g steps of dt = %.3g (the default dt is 0.02 t_c = %.3g)\n", prov.tool.c_str(),
                  steps, set.params.dt, 0.02 * set.params.t_c);
   Simulation sim(set.params, grains, wall, set.zone, set.overlap_limit);
+  sim.set_team_choice(TeamChoice(opt.thread_policy == "adaptive"));
   io::OutputFile out(opt.output, prov);
   std::unique_ptr<TrajectoryWriter> writer;
   if (resuming) {
@@ -381,6 +382,9 @@ void run_demrun(const RunOptions& opt, const io::Provenance& prov) {
     if (sim.unshared_steps() > 0)
       how += fmt::format("; {} of the steps on one thread (under {} listed pairs per thread)", sim.unshared_steps(),
                          Simulation::kMinPairsPerThread);
+    if (const auto& tc = sim.team_choice(); tc.adaptive() && opt.threads != 1 && tc.steps_alone() > 0)
+      how += fmt::format("; {} steps on one thread, which ran them faster than the team (--thread-policy adaptive, "
+                         "{} changes)", tc.steps_alone(), tc.changes());
     if (set.params.wake_tol > 0 && progress.grain_steps() > 0)
       how = fmt::format("dormant crystal (--wake-tol {:g}): {:.1f}% of the grain-steps in flight computed, {} wakes "
                         "(largest overlap of a woken grain {:.2g} d; the crystal moved back {:.2g} d in all to undo such overlaps); {}",

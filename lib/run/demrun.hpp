@@ -26,6 +26,9 @@ struct RunOptions {
   double overlap_limit = 0.2;         // [d]
   std::string progress = "auto";
   int threads = 1;
+  // adaptive: each long step runs on the team or on one thread, whichever the run measures faster
+  // (dem/team_choice.hpp); fixed: always on the team. The results are bitwise the same.
+  std::string thread_policy = "adaptive";
 };
 
 void run_demrun(const RunOptions& opt, const io::Provenance& prov);

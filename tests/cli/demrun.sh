@@ -30,6 +30,7 @@ expect 1 "--t-end"             "$D" --jet jet.h5 --t-end 0 -o out.h5
 expect 1 "--integrator"        "$D" --jet jet.h5 --integrator euler -o out.h5
 expect 2 "--jet"               "$D" -o out.h5
 expect 2 "checkpoint-dt needs" "$D" --jet jet.h5 --checkpoint-dt 1 -o out.h5
+expect 1 "--thread-policy"     "$D" --jet jet.h5 --thread-policy sometimes -o out.h5
 
 # The overlap guard stops a too-soft impact with one line, and keeps the frames so far (finished = 0).
 "$D" --jet jet.h5 --wall wall.h5 --t-end 5 --kn 20 --e 0.9 --overlap-limit 0.05 --progress none -o guard.h5 2>guard.err
@@ -75,7 +76,7 @@ assert p['mu'] == 0.3 and p['t_end'] == 0.5 and abs(p['e'] - 0.9) < 1e-12, dict(
 "$bin/jetgen" --diameter 4 --length 40 --fill 0.9 --seed 4 -o restart_jet.h5 || exit 1
 "$D" --jet restart_jet.h5 --wall wall.h5 --t-end 8 --virial --progress none -o full.h5 && \
 "$D" --jet restart_jet.h5 --wall wall.h5 --t-end 4 --virial --checkpoint ck.h5 --progress none -o half.h5 && \
-"$D" --resume ck.h5 --t-end 8 --progress none -o resumed.h5 && \
+"$D" --resume ck.h5 --t-end 8 --progress none --thread-policy fixed -o resumed.h5 && \
 "$D" --jet restart_jet.h5 --wall wall.h5 --t-end 8 --virial --threads 2 --progress none -o threads.h5 || bad "restart runs failed"
 "$py" - <<'PY' && ok || bad "resumed or 2-thread run differs from the uninterrupted one"
 import h5py, numpy as np

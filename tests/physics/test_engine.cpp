@@ -393,6 +393,52 @@ TEST_CASE("steps with a short pair list run on one thread and the rest on all: b
 #endif
 }
 
+TEST_CASE("steps moved between the team and one thread by the team choice: bitwise the same", "[physics][determinism]") {
+#ifdef _OPENMP
+  // --thread-policy adaptive (dem/team_choice.hpp) moves the steps between the team and one
+  // thread as the times it measures say. Here every trial "wins" (a margin below -1: the other
+  // choice is taken however slow), so the run changes between the two every few steps, in the
+  // middle of AB2's fused steps too, and must still give the one-thread run's state bit for bit.
+  const auto scene = small_scene(2);
+  for (const auto integ : {Integrator::ab2, Integrator::vv}) {
+    DemParams p;
+    p.mu = 0.3;
+    p.integrator = integ;
+    const auto resolved = p.resolve(true);
+    auto run = [&](int threads, bool adaptive) {
+      omp_set_num_threads(threads);
+      Simulation sim(resolved, scene.grains, scene.wall, Zone{9.5, -5});
+      sim.set_min_pairs_per_thread(0);
+      TeamChoice::Settings flip;
+      flip.block = 7;
+      flip.first_stretch = flip.after_change = flip.longest = 3;
+      flip.margin = -1e9;
+      sim.set_team_choice(TeamChoice(adaptive, flip));
+      for (int k = 0; k < 3000; ++k) sim.step();
+      omp_set_num_threads(1);
+      return std::make_tuple(sim.system(), sim.team_choice().steps_alone(), sim.team_choice().changes(),
+                             sim.fused_steps());
+    };
+    const auto [a, alone_a, changes_a, fused_a] = run(1, false);
+    const auto [b, alone_b, changes_b, fused_b] = run(2, true);
+    INFO((integ == Integrator::ab2 ? "ab2" : "vv") << ": " << alone_b << " steps alone, " << changes_b
+                                                   << " changes, " << fused_b << " fused");
+    CHECK(alone_a == 0);
+    CHECK(changes_b > 50);
+    CHECK(alone_b > 500);
+    CHECK(alone_b < 2500);
+    if (integ == Integrator::ab2) CHECK(fused_b > 300);
+    CHECK(a.x == b.x);
+    CHECK(a.v == b.v);
+    CHECK(a.a == b.a);
+    CHECK(a.w == b.w);
+    CHECK(same_contact_state(a, b));
+  }
+#else
+  SUCCEED("built without OpenMP: one thread only");
+#endif
+}
+
 TEST_CASE("AB2's runs split in place as grains scatter: the run of runs remade at every step", "[physics][determinism]") {
   // A scattering splits the runs of consecutive active particles in place (Simulation::
   // split_runs); a caller taking the writable system() makes the next step remake them from the

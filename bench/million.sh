@@ -1,0 +1,68 @@
+#!/usr/bin/env bash
+# Benchmark: a jet of a million grains through the whole impact, against the standard scene.
+# The jet is the standard scene's scaled up at the same X = D_tar / D_jet = 2.2: D_jet = 50 d,
+# L = 400 d, fill 0.9, jet seed 11 (1,002,754 grains), D_tar = 110 d, mu = 0.2, e = 0.75, dt =
+# 0.002, run to T_END (500: the jet's tail has then long left the zone, so the run ends when no
+# grain is in flight), a frame every FRAME_DT in single precision. The standard scene (D_jet = 10 d,
+# L = 200 d, D_tar = 22 d, to t = 250) runs the same way, with the same threads, just before.
+# Prints, for both: grains, wall time, grain-steps per second (grains in flight summed over
+# steps, from /scattered), peak memory (max RSS) in all and per grain, and the million's cost per
+# grain-step against the standard scene's, with the targets (memory at most 1.5 KiB per grain,
+# cost within 25 %).
+# Not part of ctest (about an hour of one core). Environment: BIN (build/bin), THREADS (1),
+# T_END (500), FRAME_DT (50), WORK (scratch folder: jet and wall files there are reused; each
+# run's log stays there), STANDARD (1: also run the standard scene; 0 skips it), D_JET, LENGTH,
+# D_TAR (50, 400, 110: a smaller jet for a trial of the script).
+set -euo pipefail
+die() { echo "million: $*" >&2; exit 1; }
+BIN=$(cd "${BIN:-build/bin}" 2>/dev/null && pwd) || die "no ${BIN:-build/bin} (build the tools, or set BIN)"
+THREADS=${THREADS:-1}; T_END=${T_END:-500}; FRAME_DT=${FRAME_DT:-50}; STANDARD=${STANDARD:-1}
+D_JET=${D_JET:-50}; LENGTH=${LENGTH:-400}; D_TAR=${D_TAR:-110}
+WORK=${WORK:-$(mktemp -d)}; WORK=$(mkdir -p "$WORK" && cd "$WORK" && pwd)
+PY=/usr/bin/python3
+command -v /usr/bin/time >/dev/null || die "needs /usr/bin/time (apt-get install time)"
+cd "$WORK"
+scene() {  # NAME D_JET LENGTH D_TAR
+  [ -e "$1-jet.h5" ] || "$BIN/jetgen" --diameter "$2" --length "$3" --fill 0.9 --seed 11 -o "$1-jet.h5" >/dev/null
+  [ -e "$1-wall.h5" ] || "$BIN/wallgen" --diameter "$4" -o "$1-wall.h5" >/dev/null
+}
+declare -A rate
+run() {  # NAME T_END: one row of the table
+  local name=$1
+  /usr/bin/time -f "%e %M" -o "$name-time.txt" "$BIN/demrun" --jet "$name-jet.h5" --wall "$name-wall.h5" \
+    --dt 0.002 --t-end "$2" --threads "$THREADS" --frame-dt "$FRAME_DT" --float32 --progress log \
+    -o "$name-traj.h5" 2> "$name-log.txt" || die "demrun ($name) failed: $(tail -1 "$name-log.txt")"
+  local wall mem
+  read -r wall mem < "$name-time.txt"
+  $PY - "$name" "$wall" "$mem" <<'PY'
+import sys, h5py, numpy as np
+name, wall, mem = sys.argv[1], float(sys.argv[2]), float(sys.argv[3])  # s, KiB
+f = h5py.File(f"{name}-traj.h5")
+p = f["parameters/demrun"].attrs
+n = f["particles/grains/position/value"].shape[1]
+steps = int(f["particles/grains/position/step"][-1])
+t = f["scattered/time"][()]
+gs = float(np.sum(np.minimum(np.ceil(t / p["dt"] - 1e-9), steps)) + (n - len(t)) * steps)
+print(f"{name:<10} {n:>10,d} {steps:>8d} {wall:>9.1f} {gs / wall:>13.4g} {mem / 1024:>10.1f} {mem / n:>10.3f}"
+      f"  {len(t) / n:>8.4f}")
+with open(f"{name}-rate.txt", "w") as out:
+    out.write(f"{gs / wall} {mem / n}\n")
+PY
+}
+echo "million: $THREADS thread(s), $(nproc) cores, $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | xargs), $(date -u +%F)"
+printf "%-10s %10s %8s %9s %13s %10s %10s  %8s\n" scene grains steps wall_s grain-steps/s peak_MiB KiB/grain scattered
+if [ "$STANDARD" = 1 ]; then
+  scene standard 10 200 22
+  run standard 250
+fi
+scene million "$D_JET" "$LENGTH" "$D_TAR"
+run million "$T_END"
+read -r r_m kib_m < million-rate.txt
+$PY - "$r_m" "$kib_m" "$([ -e standard-rate.txt ] && cut -d' ' -f1 standard-rate.txt || echo 0)" <<'PY'
+import sys
+r_m, kib, r_s = map(float, sys.argv[1:])
+print(f"target: peak memory at most 1.5 KiB per grain: {kib:.3f} KiB, {'met' if kib <= 1.5 else 'NOT met'}")
+if r_s > 0:
+    c = r_s / r_m
+    print(f"target: cost per grain-step within 25 % of the standard scene's: {c:.3f}x, {'met' if abs(c - 1) <= 0.25 else 'NOT met'}")
+PY
