@@ -11,7 +11,7 @@
 #include "core/error.hpp"
 #include "core/threads.hpp"
 #include "dem/checkpoint.hpp"
-#include "dem/progress.hpp"
+#include "run/progress.hpp"
 #include "dem/simulation.hpp"
 #include "dem/trajectory_writer.hpp"
 #include "io/atomic.hpp"
