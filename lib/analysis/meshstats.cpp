@@ -708,20 +708,20 @@ io::TsvFile write_tsv(const MeshStats& ms, const std::string& path) {
 }
 
 void write_h5(const MeshStats& ms, io::OutputFile& out) {
-  const hid_t root = out.root();
-  const auto K = static_cast<hsize_t>(ms.mesh.rings);
+  const h5::Id root = out.root();
+  const auto K = static_cast<h5::Size>(ms.mesh.rings);
   const h5::DatasetOptions plain{h5::Storage::f64, false};
   const auto r = ms.mesh.r_edges();
   h5::write_dataset(root, "mesh/r_edges", r.data(), {K + 1}, plain);
   const std::vector<double> z{0.0, ms.mesh.dz};
   h5::write_dataset(root, "mesh/z_edges", z.data(), {2}, plain);
   std::vector<double> mid(K), vol(K), shifted(K + 2);
-  for (hsize_t k = 0; k < K; ++k) {
+  for (h5::Size k = 0; k < K; ++k) {
     mid[k] = (r[k] + r[k + 1]) / 2;
     vol[k] = ms.mesh.volume(static_cast<int>(k));
   }
   shifted[0] = 0;
-  for (hsize_t j = 1; j < K + 2; ++j) shifted[j] = (static_cast<double>(j) - 0.5) * ms.mesh.dr;
+  for (h5::Size j = 1; j < K + 2; ++j) shifted[j] = (static_cast<double>(j) - 0.5) * ms.mesh.dr;
   const std::vector<double> zh{0.0, ms.mesh.dz / 2, ms.mesh.dz};
   h5::write_dataset(root, "mesh/r_centres", mid.data(), {K}, plain);
   h5::write_dataset(root, "mesh/volume", vol.data(), {K}, plain);
@@ -762,7 +762,7 @@ void write_h5(const MeshStats& ms, io::OutputFile& out) {
       if (ms.mean_flow == MeanFlow::slab) h5::write_attr(g, "slab_dz", ms.slab_dz);
     }
   }
-  const auto B = static_cast<hsize_t>(ms.bins.size());
+  const auto B = static_cast<h5::Size>(ms.bins.size());
   h5::write_dataset(root, "vdf/bins", ms.bins.data(), {B}, plain);
   h5::write_dataset(root, "vdf/bin_edges", ms.bin_edges.data(), {B + 1}, plain);
   for (int i = 0; i < 3; ++i) {

@@ -495,7 +495,7 @@ ScatterSample read_scattered(const io::InputFile& in, const ScatterSpec& spec) {
     fail("{}: no /scattered group (not a demrun trajectory with scattering records)", in.path());
   const auto k = in.dims("scattered/time");
   if (k.size() != 1) fail("{}: /scattered/time is not one-dimensional", in.path());
-  const hsize_t n = k[0];
+  const h5::Size n = k[0];
   const auto id = in.integers("scattered/id", {n});
   const auto t = in.reals("scattered/time", {n});
   const auto x = in.reals("scattered/position", {n, 3});
@@ -538,15 +538,15 @@ ScatterSample read_scattered(const io::InputFile& in, const ScatterSpec& spec) {
   return s;
 }
 
-void put(hid_t g, const std::string& name, const std::vector<double>& v) {
+void put(h5::Id g, const std::string& name, const std::vector<double>& v) {
   h5::write_dataset(g, name, v.data(), {v.size()});
 }
-void put(hid_t g, const std::string& name, const std::vector<std::int64_t>& v) {
+void put(h5::Id g, const std::string& name, const std::vector<std::int64_t>& v) {
   h5::write_dataset(g, name, v.data(), {v.size()}, {h5::Storage::i64, true});
 }
-void put(hid_t g, const std::string& name, double x) { h5::write_dataset(g, name, &x, {}); }
+void put(h5::Id g, const std::string& name, double x) { h5::write_dataset(g, name, &x, {}); }
 template <std::size_t N>
-void put(hid_t g, const std::string& name, const std::array<double, N>& a) {
+void put(h5::Id g, const std::string& name, const std::array<double, N>& a) {
   h5::write_dataset(g, name, a.data(), {N});
 }
 }  // namespace
@@ -616,7 +616,7 @@ void run_scatter(const ScatterSpec& spec, const std::string& output, const io::P
   put(g, "v_n_sem_grains", r.v_n_sem_grains);
   std::vector<double> vs;
   for (const auto& a : r.v_n_seed) vs.insert(vs.end(), a.begin(), a.end());
-  h5::write_dataset(g, "v_n_seed", vs.data(), {r.v_n_seed.size(), static_cast<hsize_t>(kHarmonics)});
+  h5::write_dataset(g, "v_n_seed", vs.data(), {r.v_n_seed.size(), static_cast<h5::Size>(kHarmonics)});
   put(g, "psi_edges", r.psi_edges);
   put(g, "psi_hist", r.psi_hist);
   put(g, "psi_pdf", r.psi_pdf);

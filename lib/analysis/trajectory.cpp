@@ -45,7 +45,7 @@ Trajectory::Trajectory(const std::string& path) : file_(path) {
   has_spin_ = file_.has("particles/grains/angular_velocity");
   has_virial_ = file_.has("particles/grains/virial");
   has_state_ = file_.has("particles/grains/state");
-  const auto n = static_cast<hsize_t>(grains_);
+  const auto n = static_cast<h5::Size>(grains_);
   auto check = [&](const char* element, h5::Dims per_frame) {
     const h5::Dims dims = file_.shape(kGroup, element);
     h5::Dims want{times_.size()};
@@ -73,14 +73,14 @@ void Trajectory::require_virial() const {
          path());
 }
 
-std::vector<hsize_t> Trajectory::frames_in(const TimeWindow& w) const {
-  std::vector<hsize_t> out;
-  for (hsize_t k = 0; k < times_.size(); ++k)
+std::vector<h5::Size> Trajectory::frames_in(const TimeWindow& w) const {
+  std::vector<h5::Size> out;
+  for (h5::Size k = 0; k < times_.size(); ++k)
     if (w.contains(times_[k])) out.push_back(k);
   return out;
 }
 
-void Trajectory::read(hsize_t frame, const FrameRequest& req, Frame& out) const {
+void Trajectory::read(h5::Size frame, const FrameRequest& req, Frame& out) const {
   out.index = frame;
   out.step = steps_.at(frame);
   out.time = times_.at(frame);
@@ -183,7 +183,7 @@ std::vector<std::size_t> for_each_frame(const std::vector<Trajectory>& inputs,
   Frame frame;
   for (std::size_t k = 0; k < inputs.size(); ++k) {
     frame.input = k;
-    for (hsize_t f : inputs[k].frames_in(window)) {
+    for (h5::Size f : inputs[k].frames_in(window)) {
       inputs[k].read(f, req, frame);
       visit(frame);
       ++visited[k];

@@ -39,7 +39,7 @@ struct FrameRequest {
 // One frame of one input. Buffers are reused from frame to frame.
 struct Frame {
   std::size_t input = 0;  // index of the trajectory in the list given to for_each_frame
-  hsize_t index = 0;      // frame index in its file
+  h5::Size index = 0;      // frame index in its file
   std::int64_t step = 0;
   double time = 0;
   Eigen::Matrix3Xd position;                                   // 3 x N
@@ -64,7 +64,7 @@ class Trajectory {
   [[nodiscard]] const io::InputFile& file() const { return file_; }
   [[nodiscard]] const std::string& path() const { return file_.path(); }
   [[nodiscard]] Eigen::Index grains() const { return grains_; }
-  [[nodiscard]] hsize_t frames() const { return times_.size(); }
+  [[nodiscard]] h5::Size frames() const { return times_.size(); }
   [[nodiscard]] const std::vector<double>& times() const { return times_; }
   [[nodiscard]] const std::vector<std::int64_t>& steps() const { return steps_; }
   [[nodiscard]] bool has_spin() const { return has_spin_; }
@@ -74,10 +74,10 @@ class Trajectory {
   // Throws InputError ("... rerun demrun with --virial") if the file has no virial.
   void require_virial() const;
   // The frame indices whose time lies in the window, in file order.
-  [[nodiscard]] std::vector<hsize_t> frames_in(const TimeWindow& w) const;
+  [[nodiscard]] std::vector<h5::Size> frames_in(const TimeWindow& w) const;
   // Reads one frame into `out` (positions, velocities, state, and what `req` asks for).
   // Values are checked finite (NaN or Inf: InputError naming the dataset).
-  void read(hsize_t frame, const FrameRequest& req, Frame& out) const;
+  void read(h5::Size frame, const FrameRequest& req, Frame& out) const;
 
  private:
   io::InputFile file_;

@@ -18,8 +18,8 @@ namespace gj::dem {
 
 namespace {
 
-void write_matrix(hid_t g, const std::string& name, const Eigen::Matrix3Xd& m) {
-  h5::write_dataset(g, name, m.data(), {static_cast<hsize_t>(m.cols()), 3});
+void write_matrix(h5::Id g, const std::string& name, const Eigen::Matrix3Xd& m) {
+  h5::write_dataset(g, name, m.data(), {static_cast<h5::Size>(m.cols()), 3});
 }
 
 void write_checkpoint(const std::string& path, const io::OutputFile& traj, const Simulation& sim,

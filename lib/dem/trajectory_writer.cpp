@@ -5,9 +5,9 @@ namespace gj::dem {
 TrajectoryWriter::TrajectoryWriter(io::OutputFile& out, const System& s, bool virial, bool virial_wall,
                                    bool float32, bool reopen)
     : out_(out), virial_(virial), virial_wall_(virial_wall) {
-  const auto ng = static_cast<hsize_t>(s.n_grains), nw = static_cast<hsize_t>(s.n_wall);
+  const auto ng = static_cast<h5::Size>(s.n_grains), nw = static_cast<h5::Size>(s.n_wall);
   const h5::Storage fs = float32 ? h5::Storage::f32 : h5::Storage::f64;
-  hid_t root = out.root();
+  h5::Id root = out.root();
   if (reopen) {
     h5::Handle g = h5::open_group(root, "particles/grains");
     pos_ = io::TimeElement::open(g, "position");

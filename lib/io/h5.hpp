@@ -12,6 +12,12 @@
 
 namespace gj::h5 {
 
+// HDF5's own types under the names the folders above io use (only lib/io spells HDF5's names:
+// tests/cli/layers.sh): an object's identifier (file, group, dataset; a Handle owns one) and an
+// extent or an index along one (a dataset's dimensions, a row, a frame).
+using Id = hid_t;
+using Size = hsize_t;
+
 // Owns one HDF5 identifier (file, group, dataset, dataspace, type, property list, attribute).
 class Handle {
  public:

@@ -310,7 +310,7 @@ void run_demrun(const RunOptions& opt, const io::Provenance& prov) {
       // Once the writer has made /particles/wall, which the links' particles_group names.
       scene::write_wall_links(out, wall->links, wall->rest);
       const auto& anchor = sim.system().wall.anchor;
-      h5::write_dataset(out.root(), "particles/wall/anchor", anchor.data(), {static_cast<hsize_t>(anchor.cols()), 3});
+      h5::write_dataset(out.root(), "particles/wall/anchor", anchor.data(), {static_cast<h5::Size>(anchor.cols()), 3});
     }
     writer->frame(sim);
   }

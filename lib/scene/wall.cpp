@@ -96,14 +96,14 @@ Wall build_wall(const WallSpec& spec) {
 
 void write_wall(io::OutputFile& out, const Wall& wall) {
   io::write_particles(out, "wall", wall.particles);
-  const auto n = static_cast<hsize_t>(wall.particles.size());
+  const auto n = static_cast<h5::Size>(wall.particles.size());
   h5::write_dataset(out.root(), "particles/wall/anchor", wall.particles.position.data(), {n, 3});
   write_wall_links(out, wall.links, wall.rest_length);
 }
 
 void write_wall_links(io::OutputFile& out, const std::vector<std::array<std::int64_t, 2>>& links,
                       const std::vector<double>& rest_length) {
-  const auto m = static_cast<hsize_t>(links.size());
+  const auto m = static_cast<h5::Size>(links.size());
   h5::Handle conn = h5::require_group(out.root(), "connectivity");
   h5::write_dataset(conn.id(), "wall_links", links.empty() ? nullptr : links[0].data(), {m, 2},
                     {h5::Storage::i64, true});

@@ -31,7 +31,7 @@ struct Table {
     return cols.back();
   }
   [[nodiscard]] std::size_t rows() const { return cols.empty() ? 0 : cols.front().size(); }
-  void write(hid_t group) const {
+  void write(h5::Id group) const {
     for (std::size_t i = 0; i < names.size(); ++i)
       h5::write_dataset(group, names[i], cols[i].data(), {cols[i].size()});
   }
@@ -113,7 +113,7 @@ Mesh load_mesh(const io::InputFile& in, const std::vector<std::string>& fields) 
   for (std::size_t i = 1; i < m.r_edges.size(); ++i)
     if (!(m.r_edges[i] > m.r_edges[i - 1])) fail("{}: /mesh/r_edges is not increasing", in.path());
   m.rings = m.r_edges.size() - 1;
-  const hsize_t k = m.rings;
+  const h5::Size k = m.rings;
   for (const auto& name : fields) {
     m.f[name] = in.reals("fields/" + name, {k});
     m.sem[name] = in.reals("fields/" + name + "_sem", {k});

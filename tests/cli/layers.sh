@@ -4,8 +4,10 @@
 #   core <- io <- {scene, analysis, theory, dem}; {dem, scene} <- run; all of them <- cli <- tools
 # Every #include "X/..." (or <X/...> naming a folder of lib/) in lib/ and tools/ is checked
 # against it; an include against the grain, a folder of lib/ missing from the table or a path
-# with ".." fails the test, each printed as FILE:LINE: TEXT. The check is then run on copies of
-# lib/ with one forbidden include added, which it must refuse, so that it cannot pass vacuously.
+# with ".." fails the test, each printed as FILE:LINE: TEXT; so does HDF5 named outside lib/io (a
+# type such as hid_t or hsize_t, an H5* function or constant, hdf5.h). The check is then run on
+# copies of lib/ with one forbidden line added, which it must refuse, so that it cannot pass
+# vacuously.
 # usage: layers.sh BIN_DIR WORK_DIR PYTHON   (BIN_DIR and PYTHON are not used)
 #        layers.sh --check ROOT                (the tree's check alone: the build runs it)
 root=$(cd "$(dirname "$0")/../.." && pwd)
@@ -73,12 +75,31 @@ check() {
         if (!((folder "," top) in ok)) { print where " (" folder " may include only: " may[folder] ")"; bad = 1 }
       }
       END { exit bad }' || found=1
+  # HDF5 through io only: outside lib/io, no HDF5 type (hid_t, hsize_t: io/h5.hpp's h5::Id and
+  # h5::Size name them), no H5* function or constant and no HDF5 header, comments aside.
+  (cd "$base" && grep -rnE '\<(hid_t|hsize_t|hssize_t|herr_t|htri_t)\>|\<H5[A-Z]?[a-z][A-Za-z0-9_]*[[:space:]]*\(|\<H5[A-Z]+_[A-Z0-9_]+\>|include[[:space:]]*[<"](hdf5|H5[A-Za-z_]*)\.h[">]' \
+     lib tools --include='*.hpp' --include='*.cpp' --include='*.h' --include='*.in') |
+    awk '
+      {
+        file = $0; sub(/:.*/, "", file)
+        rest = substr($0, length(file) + 2); line = rest; sub(/:.*/, "", line)
+        text = substr(rest, length(line) + 2)
+        if (file ~ /^lib\/io\//) next
+        code = text; sub(/\/\/.*/, "", code)
+        if (code ~ /#[[:space:]]*include/) code = text  # (a header name holds no comment)
+        if (code !~ /(^|[^A-Za-z0-9_])(hid_t|hsize_t|hssize_t|herr_t|htri_t)([^A-Za-z0-9_]|$)/ &&
+            code !~ /(^|[^A-Za-z0-9_])H5[A-Z]?[a-z][A-Za-z0-9_]*[[:space:]]*\(/ &&
+            code !~ /(^|[^A-Za-z0-9_])H5[A-Z]+_[A-Z0-9_]+/ &&
+            code !~ /include[[:space:]]*[<"](hdf5|H5[A-Za-z_]*)\.h[">]/) next
+        print file ":" line ": " text " (HDF5 is lib/io'"'"'s: call h5:: and io::, name h5::Id and h5::Size)"; bad = 1
+      }
+      END { exit bad }' || found=1
   [ "$found" = 0 ]
 }
 
 if [ "${1:-}" = --check ]; then
   check "$2/lib" "$2/tools" && exit 0
-  echo "layers: an include against the layers of lib/ (ARCHITECTURE.md, \"Layers\")" >&2
+  echo "layers: an include against the layers of lib/, or HDF5 named outside lib/io (ARCHITECTURE.md, \"Layers\")" >&2
   exit 1
 fi
 source "$(dirname "$0")/common.sh"
@@ -102,6 +123,16 @@ try lib/run/demrun.cpp '#include "cli/cli.hpp"' fail
 try lib/analysis/scatter.cpp '#  include <theory/fit.hpp>' fail
 try lib/theory/fit.cpp '#include "../dem/system.hpp"' fail
 try lib/dem/engine.cpp '#include "system.hpp"' fail
+# HDF5's own names outside lib/io, which the check must refuse (in io, or in a comment: let through).
+try lib/dem/checkpoint.cpp 'static hid_t g_file = -1;' fail
+try lib/analysis/trajectory.hpp 'inline hsize_t rows_of() { return 0; }' fail
+try tools/scatter.cpp 'herr_t status = 0;' fail
+try lib/theory/fitkin.cpp 'void f() { H5Fflush(0, H5F_SCOPE_GLOBAL); }' fail
+try lib/scene/wall.cpp 'const auto plist = H5P_DEFAULT;' fail
+try lib/run/demrun.cpp '#include <hdf5.h>' fail
+try lib/io/h5md.cpp 'static hid_t g_probe = H5I_INVALID_HID;' pass
+try lib/dem/checkpoint.cpp '// (a crash inside H5Ocopy(), not a hid_t of ours)' pass
+try lib/analysis/scatter.cpp 'static const gj::h5::Size g_rows = 0;' pass
 mkdir_try() { rm -rf copy; mkdir -p copy; cp -r "$root/lib" copy/lib; cp -r "$root/tools" copy/tools; mkdir copy/lib/extra
   touch copy/lib/extra/x.cpp; if check copy/lib copy/tools >/dev/null; then bad "a folder outside the table passes"; else ok; fi; }
 mkdir_try
