@@ -18,9 +18,9 @@
 namespace gj::dem {
 
 Simulation::Simulation(const DemParams::Resolved& params, const ParticleSet& grains,
-                       const std::optional<WallInput>& wall, Zone zone, double overlap_limit)
+                       const std::optional<Wall>& wall, Zone zone, double overlap_limit)
     : p_(params), zone_(zone), overlap_limit_(overlap_limit), law_(contact_model(params)), engine_(law_->engine(params)) {
-  const Eigen::Index ng = grains.size(), nw = wall ? wall->position.cols() : 0, n = ng + nw;
+  const Eigen::Index ng = grains.size(), nw = wall ? wall->size() : 0, n = ng + nw;
   s_.n_grains = ng;
   s_.n_wall = nw;
   s_.x.resize(3, n);
@@ -28,16 +28,10 @@ Simulation::Simulation(const DemParams::Resolved& params, const ParticleSet& gra
   s_.x.leftCols(ng) = grains.position;
   s_.v.leftCols(ng) = grains.velocity;
   if (wall) {
-    s_.x.rightCols(nw) = wall->position;
+    s_.x.rightCols(nw) = wall->anchor;  // (the particles start at their anchors)
     s_.v.rightCols(nw) = wall->velocity;
-    s_.wall.anchor = wall->anchor;
-    for (std::size_t k = 0; k < wall->links.size(); ++k)
-      s_.wall.links.push_back({static_cast<std::int32_t>(wall->links[k][0]), static_cast<std::int32_t>(wall->links[k][1])});
-    s_.wall.rest = wall->rest;
-  } else {
-    s_.wall.anchor.resize(3, 0);
+    s_.wall = WallTopology(*wall);
   }
-  s_.wall.index();
   s_.a.setZero(3, n);
   s_.a_prev.setZero(3, n);
   s_.v_prev.setZero(3, n);

@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "core/particles.hpp"
+#include "core/wall.hpp"
 #include "dem/engine.hpp"
 #include "dem/laws.hpp"
 #include "dem/params.hpp"
@@ -37,12 +38,6 @@ struct ScatterRecord {
   Eigen::Vector3d position, velocity;
 };
 
-struct WallInput {
-  Eigen::Matrix3Xd position, velocity, anchor;
-  std::vector<std::array<std::int64_t, 2>> links;
-  std::vector<double> rest;
-};
-
 // A run stopped by a guard (overlap above the limit, NaN); the message names step and particles.
 struct GuardError : std::runtime_error {
   using std::runtime_error::runtime_error;
@@ -51,7 +46,7 @@ struct GuardError : std::runtime_error {
 class Simulation {
  public:
   Simulation(const DemParams::Resolved& params, const ParticleSet& grains,
-             const std::optional<WallInput>& wall, Zone zone, double overlap_limit = 0.2);
+             const std::optional<Wall>& wall, Zone zone, double overlap_limit = 0.2);
 
   void step();
   // A step shares its work among the threads only when each gets at least this many listed pairs;

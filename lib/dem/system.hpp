@@ -3,22 +3,27 @@
 // wall [n_grains, n)), 3 x n column arrays, the pair list with its per-contact history, and the
 // previous-step arrays of the integrator. Spin arrays exist only when the contact law needs them.
 #include <cstdint>
+#include <utility>
 #include <vector>
 
 #include <Eigen/Core>
 
 #include "core/uninit.hpp"
+#include "core/wall.hpp"
 #include "dem/neighbor.hpp"
 
 namespace gj::dem {
 
-struct WallTopology {
-  Eigen::Matrix3Xd anchor;                      // [3][n_wall]
-  std::vector<std::array<std::int32_t, 2>> links;  // wall-local indices
-  std::vector<double> rest;
-  // Per wall particle, its links in a fixed order: (link index, +1 if it is links[k][0] else -1).
+// The wall as the force loop reads it: the run's gj::Wall (anchor, links and rest lengths,
+// wall-local indices) and, derived from its links, per wall particle its links in a fixed order:
+// (link index, +1 if it is links[k][0] else -1), those of particle q in [lstart[q], lstart[q + 1]).
+struct WallTopology : Wall {
   std::vector<std::int32_t> lstart;
   std::vector<std::pair<std::int32_t, int>> lentries;
+  WallTopology() { index(); }
+  explicit WallTopology(Wall wall) : Wall(std::move(wall)) { index(); }
+
+ private:
   void index();  // builds lstart/lentries from links
 };
 

@@ -124,7 +124,7 @@ struct Inputs {
   } files;
   Parameters ck_state;  // /checkpoint's attributes, read once when resuming
   ParticleSet grains;
-  std::optional<WallInput> wall;
+  std::optional<Wall> wall;
 };
 
 // --resume: the setup and scene recorded in the checkpoint, checked as a fresh run's would be.
@@ -134,7 +134,7 @@ void read_resumed(const RunOptions& opt, Inputs& in) {
   std::optional<io::InputFile>& ck_in = in.files.ck_in;
   Parameters& ck_state = in.ck_state;
   ParticleSet& grains = in.grains;
-  std::optional<WallInput>& wall = in.wall;
+  std::optional<Wall>& wall = in.wall;
   ck_in.emplace(opt.resume);
   if (!ck_in->has("checkpoint")) fail("{}: not a demrun checkpoint (no /checkpoint group)", opt.resume);
   const Parameters p = ck_in->parameters("demrun");
@@ -181,9 +181,8 @@ void read_resumed(const RunOptions& opt, Inputs& in) {
   grains.position = read_checkpoint_matrix(*ck_in, "x", ng + c.integer("n_wall", opt.resume)).leftCols(ng);
   grains.velocity.setZero(3, ng);
   if (ck_in->has("particles/wall")) {
-    const auto topo = scene::read_wall_topology(*ck_in);
-    wall = WallInput{topo.particles.position, Eigen::Matrix3Xd::Zero(3, topo.particles.size()),
-                     topo.particles.position, topo.links, topo.rest_length};
+    wall = scene::read_wall_topology(*ck_in);
+    wall->velocity.setZero();  // (the checkpoint's state replaces it: restore_checkpoint)
   }
 }
 
@@ -193,7 +192,7 @@ void read_fresh(const RunOptions& opt, Inputs& in) {
   std::optional<io::InputFile>& jet_in = in.files.jet_in;
   std::optional<io::InputFile>& wall_in = in.files.wall_in;
   ParticleSet& grains = in.grains;
-  std::optional<WallInput>& wall = in.wall;
+  std::optional<Wall>& wall = in.wall;
   jet_in.emplace(opt.jet);
   // A trajectory holds grains that already left the run (scattered): started again, they
   // would fly once more. A run goes on from its checkpoint instead.
@@ -218,14 +217,12 @@ void read_fresh(const RunOptions& opt, Inputs& in) {
   set.float32 = opt.float32;
   if (!opt.wall.empty()) {
     wall_in.emplace(opt.wall);
-    const auto topo = scene::read_wall_topology(*wall_in);
+    wall = scene::read_wall_topology(*wall_in);
     double r_tar = 0;
-    for (Eigen::Index q = 0; q < topo.particles.size(); ++q)
-      r_tar = std::max(r_tar, topo.particles.position.col(q).head<2>().norm());
-    if (const auto* r = topo.params.find("radius")) r_tar = std::get<double>(*r);
+    for (Eigen::Index q = 0; q < wall->size(); ++q) r_tar = std::max(r_tar, wall->anchor.col(q).head<2>().norm());
+    if (const auto wallgen = wall_in->maybe_parameters("wallgen"))
+      if (const auto* r = wallgen->find("radius")) r_tar = std::get<double>(*r);
     set.zone = {r_tar + opt.margin_r, -opt.margin_z};
-    wall = WallInput{topo.particles.position, topo.particles.velocity, topo.particles.position,
-                     topo.links, topo.rest_length};
   }
   if (opt.zone_radius) {
     check_finite_positive(*opt.zone_radius, "--zone-radius");
@@ -239,10 +236,10 @@ void read_fresh(const RunOptions& opt, Inputs& in) {
   if (grains.angular_velocity)
     check_state(*grains.angular_velocity, opt.jet + ": /particles/grains/angular_velocity", HUGE_VAL);
   if (wall) {
-    check_state(wall->position, opt.wall + ": /particles/wall/anchor");
+    check_state(wall->anchor, opt.wall + ": /particles/wall/anchor");
     check_state(wall->velocity, opt.wall + ": /particles/wall/velocity");
   }
-  check_start_overlaps(grains.position, wall ? wall->position : Eigen::Matrix3Xd(3, 0), set.overlap_limit,
+  check_start_overlaps(grains.position, wall ? wall->anchor : Eigen::Matrix3Xd(3, 0), set.overlap_limit,
                        opt.jet, opt.wall);
 }
 
@@ -275,7 +272,7 @@ void run_demrun(const RunOptions& opt, const io::Provenance& prov) {
   auto& [ck_in, jet_in, wall_in] = in.files;
   const Parameters& ck_state = in.ck_state;
   ParticleSet& grains = in.grains;
-  std::optional<WallInput>& wall = in.wall;
+  std::optional<Wall>& wall = in.wall;
 
   // A step count no machine gets through (a --dt typed in the wrong unit) is refused; a very
   // long run is said so before it starts.
@@ -308,7 +305,7 @@ void run_demrun(const RunOptions& opt, const io::Provenance& prov) {
     writer = std::make_unique<TrajectoryWriter>(out, sim.system(), set.virial, set.virial_wall, set.float32, false);
     if (wall_in) {
       // Once the writer has made /particles/wall, which the links' particles_group names.
-      scene::write_wall_links(out, wall->links, wall->rest);
+      scene::write_wall_links(out, *wall);
       const auto& anchor = sim.system().wall.anchor;
       h5::write_dataset(out.root(), "particles/wall/anchor", anchor.data(), {static_cast<h5::Size>(anchor.cols()), 3});
     }

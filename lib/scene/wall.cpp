@@ -1,6 +1,8 @@
 #include "scene/wall.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <map>
 
 #include "core/error.hpp"
@@ -35,13 +37,13 @@ Wall build_wall(const WallSpec& spec) {
   const double ox = hollow ? -0.5 * s : 0.0, oy = hollow ? -s * kSqrt3Half / 3 : 0.0;
   const int jmax = static_cast<int>(std::ceil(r / (s * kSqrt3Half))) + 2;
   const int imax = static_cast<int>(std::ceil(r / s)) + jmax + 2;
-  std::map<std::pair<int, int>, std::int64_t> index;
+  std::map<std::pair<int, int>, std::int32_t> index;
   std::vector<Eigen::Vector3d> pos;
   for (int j = -jmax; j <= jmax; ++j)
     for (int i = -imax; i <= imax; ++i) {
       const double x = s * (i + 0.5 * j) + ox, y = s * kSqrt3Half * j + oy;
       if (x * x + y * y <= r * r * (1 + kEdgeTol)) {
-        index[{i, j}] = static_cast<std::int64_t>(pos.size());
+        index[{i, j}] = static_cast<std::int32_t>(pos.size());
         pos.emplace_back(x, y, -0.5);
       }
     }
@@ -54,8 +56,9 @@ Wall build_wall(const WallSpec& spec) {
       for (int c = 0; c < 3; ++c) p[c] += spec.jitter * (2 * rng.uniform() - 1);
   }
   const auto n = static_cast<Eigen::Index>(pos.size());
-  wall.particles.resize(n);
-  for (Eigen::Index k = 0; k < n; ++k) wall.particles.position.col(k) = pos[static_cast<std::size_t>(k)];
+  wall.anchor.setZero(3, n);
+  wall.velocity.setZero(3, n);
+  for (Eigen::Index k = 0; k < n; ++k) wall.anchor.col(k) = pos[static_cast<std::size_t>(k)];
 
   // Lattice neighbours: (i+1, j), (i, j+1), (i-1, j+1), each link once.
   for (const auto& [ij, a] : index) {
@@ -63,20 +66,23 @@ Wall build_wall(const WallSpec& spec) {
     for (const auto& nb : {std::pair{i + 1, j}, std::pair{i, j + 1}, std::pair{i - 1, j + 1}}) {
       auto it = index.find(nb);
       if (it == index.end()) continue;
-      const std::int64_t b = it->second;
+      const std::int32_t b = it->second;
       wall.links.push_back({std::min(a, b), std::max(a, b)});
     }
   }
   std::sort(wall.links.begin(), wall.links.end());
-  for (const auto& [a, b] : wall.links)
-    wall.rest_length.push_back(
-        (wall.particles.position.col(a) - wall.particles.position.col(b)).norm());
+  for (const auto& [a, b] : wall.links) wall.rest.push_back((wall.anchor.col(a) - wall.anchor.col(b)).norm());
+  return wall;
+}
 
+Parameters wall_parameters(const WallSpec& spec, const Wall& wall) {
+  const Eigen::Index n = wall.size();
   double outer = 0;
-  for (Eigen::Index k = 0; k < n; ++k) outer = std::max(outer, wall.particles.position.col(k).head<2>().norm());
+  for (Eigen::Index k = 0; k < n; ++k) outer = std::max(outer, wall.anchor.col(k).head<2>().norm());
   outer += 0.5;  // particle radius
 
-  Parameters& p = wall.params;
+  const double r = spec.diameter / 2;
+  Parameters p;
   p.set("diameter", spec.diameter);
   p.set("radius", r);
   p.set("spacing", spec.spacing);
@@ -91,23 +97,23 @@ Wall build_wall(const WallSpec& spec) {
   p.set("particle_diameter", 1.0);
   p.set("particle_mass", 1.0);
   p.set("lattice", "triangular");
-  return wall;
+  return p;
 }
 
 void write_wall(io::OutputFile& out, const Wall& wall) {
-  io::write_particles(out, "wall", wall.particles);
-  const auto n = static_cast<h5::Size>(wall.particles.size());
-  h5::write_dataset(out.root(), "particles/wall/anchor", wall.particles.position.data(), {n, 3});
-  write_wall_links(out, wall.links, wall.rest_length);
+  io::write_particles(out, "wall", ParticleSet{wall.anchor, wall.velocity, std::nullopt});
+  const auto n = static_cast<h5::Size>(wall.size());
+  h5::write_dataset(out.root(), "particles/wall/anchor", wall.anchor.data(), {n, 3});
+  write_wall_links(out, wall);
 }
 
-void write_wall_links(io::OutputFile& out, const std::vector<std::array<std::int64_t, 2>>& links,
-                      const std::vector<double>& rest_length) {
-  const auto m = static_cast<h5::Size>(links.size());
+void write_wall_links(io::OutputFile& out, const Wall& wall) {
+  const auto m = static_cast<h5::Size>(wall.links.size());
   h5::Handle conn = h5::require_group(out.root(), "connectivity");
-  h5::write_dataset(conn.id(), "wall_links", links.empty() ? nullptr : links[0].data(), {m, 2},
+  // (stored as int64, the file format's type, whatever the width in memory)
+  h5::write_dataset(conn.id(), "wall_links", wall.links.empty() ? nullptr : wall.links[0].data(), {m, 2},
                     {h5::Storage::i64, true});
-  h5::write_dataset(conn.id(), "wall_rest_length", rest_length.data(), {m});
+  h5::write_dataset(conn.id(), "wall_rest_length", wall.rest.data(), {m});
   for (const char* name : {"wall_links", "wall_rest_length"}) {
     h5::Handle d = h5::open_dataset(conn, name);
     h5::write_attr_reference(d, "particles_group", out.root(), "/particles/wall");
@@ -116,13 +122,16 @@ void write_wall_links(io::OutputFile& out, const std::vector<std::array<std::int
 
 Wall read_wall_topology(const io::InputFile& in) {
   Wall wall;
-  wall.particles = in.particles("wall", 0);
-  const auto n = wall.particles.size();
+  ParticleSet particles = in.particles("wall", 0);
+  const auto n = particles.size();
+  if (n > std::numeric_limits<std::int32_t>::max())  // (the links index them as int32)
+    fail("{}: /particles/wall holds {} particles, more than 2^31 - 1", in.path(), n);
+  wall.velocity = std::move(particles.velocity);
   h5::Dims dims;
   const auto anchor = h5::read_dataset<double>(in.root(), "particles/wall/anchor", &dims);
   if (dims.size() != 2 || dims[1] != 3 || static_cast<Eigen::Index>(dims[0]) != n)
     fail("{}: /particles/wall/anchor must be [{}][3]", in.path(), n);
-  wall.particles.position = Eigen::Map<const Eigen::Matrix3Xd>(anchor.data(), 3, n);
+  wall.anchor = Eigen::Map<const Eigen::Matrix3Xd>(anchor.data(), 3, n);
   const auto links = h5::read_dataset<std::int64_t>(in.root(), "connectivity/wall_links", &dims);
   if (dims.size() != 2 || dims[1] != 2) fail("{}: /connectivity/wall_links must be [M][2]", in.path());
   const auto rest = h5::read_dataset<double>(in.root(), "connectivity/wall_rest_length");
@@ -141,17 +150,16 @@ Wall read_wall_topology(const io::InputFile& in) {
       fail("{}: /connectivity/wall_links row {} names particles ({}, {}) out of [0, {})", in.path(), k, a, b, n);
     if (!std::isfinite(rest[k]) || rest[k] <= 0)
       fail("{}: /connectivity/wall_rest_length row {} is not a positive length", in.path(), k);
-    wall.links.push_back({a, b});
-    wall.rest_length.push_back(rest[k]);
+    wall.links.push_back({static_cast<std::int32_t>(a), static_cast<std::int32_t>(b)});
+    wall.rest.push_back(rest[k]);
   }
-  if (auto p = in.maybe_parameters("wallgen")) wall.params = *p;
   return wall;
 }
 
 void run_wallgen(const WallSpec& spec, const std::string& output, const io::Provenance& prov) {
   const Wall wall = build_wall(spec);
   io::OutputFile out(output, prov);
-  out.write_parameters(wall.params);
+  out.write_parameters(wall_parameters(spec, wall));
   write_wall(out, wall);
   out.commit();
 }

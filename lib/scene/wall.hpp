@@ -10,13 +10,11 @@
 //   /connectivity/wall_links        [M][2] int64, pairs of indices into /particles/wall
 //   /connectivity/wall_rest_length  [M] float64, in d
 // both connectivity datasets carry the H5MD attribute particles_group -> /particles/wall.
-#include <array>
 #include <cstdint>
 #include <string>
-#include <vector>
 
 #include "core/params.hpp"
-#include "core/particles.hpp"
+#include "core/wall.hpp"
 #include "io/h5md.hpp"
 
 namespace gj::scene {
@@ -33,20 +31,16 @@ struct WallSpec {
   void validate() const;
 };
 
-struct Wall {
-  ParticleSet particles;          // positions (= anchors at t = 0), zero velocities
-  std::vector<std::array<std::int64_t, 2>> links;
-  std::vector<double> rest_length;
-  Parameters params;
-};
-
+// The wall of `spec` (gj::Wall, core/wall.hpp): zero velocities, the links sorted.
 Wall build_wall(const WallSpec& spec);
+// wallgen's record of a wall it built (/parameters/wallgen): the spec, the count, the outer radius.
+Parameters wall_parameters(const WallSpec& spec, const Wall& wall);
 void write_wall(io::OutputFile& out, const Wall& wall);  // group, anchors and links
 // /connectivity/wall_links and wall_rest_length, each with its particles_group reference to
 // /particles/wall, which must exist by then (a reference names an object of its own file).
-void write_wall_links(io::OutputFile& out, const std::vector<std::array<std::int64_t, 2>>& links,
-                      const std::vector<double>& rest_length);
-// Reads what write_wall wrote (the anchors, the links and their rest lengths).
+void write_wall_links(io::OutputFile& out, const Wall& wall);
+// Reads and checks what write_wall wrote: the anchors (also the starting positions), the
+// velocities of /particles/wall's first frame, the links and their rest lengths.
 Wall read_wall_topology(const io::InputFile& in);
 
 void run_wallgen(const WallSpec& spec, const std::string& output, const io::Provenance& prov);

@@ -315,9 +315,8 @@ TEST_CASE("AB2 and velocity Verlet converge with order 2 on a harmonic oscillato
       dp.integrator = integ;
       dp.eta_p = 0.0;
       const auto p = dp.resolve(true);
-      WallInput wall;
-      wall.position = Eigen::Matrix3Xd::Zero(3, 1);
-      wall.anchor = wall.position;
+      gj::Wall wall;
+      wall.anchor = Eigen::Matrix3Xd::Zero(3, 1);
       wall.velocity = Eigen::Matrix3Xd::Zero(3, 1);
       wall.velocity(2, 0) = 0.1;
       gj::ParticleSet far;

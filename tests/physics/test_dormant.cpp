@@ -18,10 +18,6 @@ using namespace gj::dem;
 
 namespace {
 
-WallInput wall_input(const gj::scene::Wall& w) {
-  return WallInput{w.particles.position, w.particles.velocity, w.particles.position, w.links, w.rest_length};
-}
-
 DemParams::Resolved params(double wake_tol, bool wall, Integrator integ = Integrator::ab2) {
   DemParams p;
   p.mu = 0.2;
@@ -38,7 +34,7 @@ gj::ParticleSet jet(double diameter, double length, std::uint64_t seed) {
   return gj::scene::build_jet(js).grains;
 }
 
-gj::scene::Wall target(double diameter) {
+gj::Wall target(double diameter) {
   gj::scene::WallSpec ws;
   ws.diameter = diameter;
   return gj::scene::build_wall(ws);
@@ -99,7 +95,7 @@ TEST_CASE("a jet in free flight sleeps and moves bitwise as if every grain were 
 
 TEST_CASE("after an impact the dormant crystal changes the run by less than its tolerance", "[physics][dormant]") {
   const auto grains = jet(5, 30, 5);
-  const auto wall = wall_input(target(11));
+  const auto wall = target(11);
   Simulation computed(params(0, true), grains, wall, Zone{10.5, -5});
   Simulation rigid(params(1e-8, true), grains, wall, Zone{10.5, -5});
   const auto n = grains.size();
@@ -124,7 +120,7 @@ TEST_CASE("after an impact the dormant crystal changes the run by less than its 
 
 TEST_CASE("over a whole impact the scattering is the same within statistical error", "[physics][dormant]") {
   const auto grains = jet(5, 30, 7);
-  const auto wall = wall_input(target(11));
+  const auto wall = target(11);
   auto run = [&](double tol) {
     Simulation sim(params(tol, true), grains, wall, Zone{10.5, -5});
     std::vector<ScatterRecord> recs;
@@ -182,7 +178,7 @@ TEST_CASE("a wake undoes the overlap its woken grains had with the awake ones", 
   // (released, the pair would part at wake_tol |u0|; Simulation::wake). Checked against every
   // such pair, by brute force, before and after the move.
   const auto grains = jet(5, 30, 5);
-  const auto wall = wall_input(target(11));
+  const auto wall = target(11);
   const Eigen::Vector3d upstream = -grains.velocity.col(0).normalized();
   for (const double tol : {1e-4, 1e-8}) {
     INFO("wake_tol " << tol);

@@ -39,10 +39,6 @@ bool same_contact_state(const System& a, const System& b) {
 }
 constexpr double kPi = 3.14159265358979323846;
 
-WallInput wall_input(const gj::scene::Wall& w) {
-  return WallInput{w.particles.position, w.particles.velocity, w.particles.position, w.links, w.rest_length};
-}
-
 DemParams::Resolved params(double mu, bool wall = true) {
   DemParams p;
   p.mu = mu;
@@ -52,7 +48,7 @@ DemParams::Resolved params(double mu, bool wall = true) {
 // A small jet (D 5 d, L 12 d) and a 9 d target: an impact with contacts within a few thousand steps.
 struct SmallScene {
   gj::ParticleSet grains;
-  WallInput wall;
+  gj::Wall wall;
 };
 SmallScene small_scene(std::uint64_t seed) {
   gj::scene::JetSpec js;
@@ -61,7 +57,7 @@ SmallScene small_scene(std::uint64_t seed) {
   js.seed = seed;
   gj::scene::WallSpec ws;
   ws.diameter = 9;
-  return {gj::scene::build_jet(js).grains, wall_input(gj::scene::build_wall(ws))};
+  return {gj::scene::build_jet(js).grains, gj::scene::build_wall(ws)};
 }
 }  // namespace
 
@@ -105,7 +101,7 @@ TEST_CASE("grain-wall oblique impacts from 0 to 89 degrees never gain kinetic en
       g.position.col(0) = Vector3d(0, 0, -0.5) + Vector3d(0, 0, 1.0 + 1e-6) - 0.01 * v / v.norm();
       g.position.col(0) -= 0.05 * v;
       g.velocity.col(0) = v;
-      Simulation sim(params(mu), g, wall_input(wall), Zone{});
+      Simulation sim(params(mu), g, wall, Zone{});
       const double before = sim.grain_kinetic_energy();
       for (int k = 0; k < 1500; ++k) sim.step();
       INFO("mu = " << mu << ", angle " << deg << " deg");
@@ -134,7 +130,7 @@ JetRun jet_on_target(std::uint64_t seed) {
   ws.diameter = 11;
   const auto wall = gj::scene::build_wall(ws);
   const double r_tar = 5.5;
-  Simulation sim(params(0.2), jet.grains, wall_input(wall), Zone{r_tar + 5, -5});
+  Simulation sim(params(0.2), jet.grains, wall, Zone{r_tar + 5, -5});
   JetRun out;
   out.n = jet.grains.size();
   const Eigen::Index n = out.n;

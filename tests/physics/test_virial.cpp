@@ -79,20 +79,19 @@ TEST_CASE("two grains at a held overlap: each gets W = 1/2 F (x) r of their cont
 
 TEST_CASE("a grain resting on a wall particle: W = 1/2 F (x) r with the wall, nothing without it", "[physics][virial]") {
   const double overlap = 0.03;
-  WallInput wall;
-  wall.position = Eigen::Matrix3Xd::Zero(3, 1);
-  wall.position(2, 0) = -0.5;
-  wall.anchor = wall.position;
+  gj::Wall wall;
+  wall.anchor = Eigen::Matrix3Xd::Zero(3, 1);
+  wall.anchor(2, 0) = -0.5;
   wall.velocity = Eigen::Matrix3Xd::Zero(3, 1);
   gj::ParticleSet g;
   g.resize(1);
   // Off the wall particle's axis, so that the contact normal is oblique.
   const Vector3d axis = Vector3d(0.3, -0.4, std::sqrt(1 - 0.25));
-  g.position.col(0) = wall.position.col(0) + (1 - overlap) * axis;
+  g.position.col(0) = wall.anchor.col(0) + (1 - overlap) * axis;
   Simulation sim(params(0.2, true), g, wall, Zone{});
   const auto& s = sim.system();
   REQUIRE(s.contacts == 1);
-  const Vector3d r_ij = g.position.col(0) - wall.position.col(0);
+  const Vector3d r_ij = g.position.col(0) - wall.anchor.col(0);
   const Vector3d f = sim.params().kn * overlap * axis;  // at rest: the spring alone
   REQUIRE((s.a.col(0) - f).norm() < 1e-12 * f.norm());
   const Tensor want = 0.5 * f * r_ij.transpose();

@@ -17,11 +17,10 @@ namespace {
 
 constexpr double kSqrt3 = 1.7320508075688772;
 
-WallInput target(double diameter) {
+gj::Wall target(double diameter) {
   gj::scene::WallSpec ws;
   ws.diameter = diameter;
-  const auto w = gj::scene::build_wall(ws);
-  return WallInput{w.particles.position, w.particles.velocity, w.particles.position, w.links, w.rest_length};
+  return gj::scene::build_wall(ws);
 }
 
 gj::ParticleSet one_grain(const Vector3d& x, const Vector3d& v, const Vector3d& w) {
@@ -208,13 +207,13 @@ TEST_CASE("a kicked wall particle rings down: energy decays, at the rate its tet
     DemParams dp;
     dp.eta_p = eta_p;
     const auto p = dp.resolve(true);
-    WallInput wall = target(9);
+    gj::Wall wall = target(9);
     Eigen::Index centre = -1;  // the wall particle at the centre of the target
-    for (Eigen::Index q = 0; q < wall.position.cols(); ++q)
-      if (wall.position.col(q).head<2>().norm() < 1e-9) centre = q;
+    for (Eigen::Index q = 0; q < wall.anchor.cols(); ++q)
+      if (wall.anchor.col(q).head<2>().norm() < 1e-9) centre = q;
     REQUIRE(centre >= 0);
     wall.velocity(2, centre) = -0.5;  // a grain's impact, as a kick
-    wall.velocity(0, (centre + 1) % wall.position.cols()) = 0.3;  // and an in-plane kick of a neighbour
+    wall.velocity(0, (centre + 1) % wall.anchor.cols()) = 0.3;  // and an in-plane kick of a neighbour
     Simulation sim(p, none, wall, Zone{});
     const System& s = sim.system();
     EnergyWatch watch;

@@ -35,8 +35,7 @@ struct Outcome {
 Outcome run_set(const gj::ParticleSet& jet, double target, DemParams dp, double t_end, bool check_list = false) {
   gj::scene::WallSpec ws;
   ws.diameter = target;
-  const auto w = gj::scene::build_wall(ws);
-  const WallInput wall{w.particles.position, w.particles.velocity, w.particles.position, w.links, w.rest_length};
+  const gj::Wall wall = gj::scene::build_wall(ws);
   Simulation sim(dp.resolve(true), jet, wall, Zone{target / 2 + 5, -5});
   const double e0 = sim.grain_kinetic_energy();
   Outcome o;

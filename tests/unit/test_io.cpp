@@ -219,10 +219,11 @@ TEST_CASE("wall topology round trip", "[io]") {
   const InputFile in(path);
   const auto w = gj::scene::read_wall_topology(in);
   const auto ref = gj::scene::build_wall(s);
-  CHECK(w.particles.position == ref.particles.position);
+  CHECK(w.anchor == ref.anchor);
+  CHECK(w.velocity == ref.velocity);
   CHECK(w.links == ref.links);
-  CHECK(w.rest_length == ref.rest_length);
-  CHECK(w.params.real("diameter") == 6);
+  CHECK(w.rest == ref.rest);
+  CHECK(in.parameters("wallgen").real("diameter") == 6);
 }
 
 // demrun's frame writer thread: tasks run in order and all of them before drain() returns; a

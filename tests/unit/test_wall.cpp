@@ -15,7 +15,7 @@ TEST_CASE("wall: triangular lattice of spacing d inside the disc at z = -d/2", "
     WallSpec s;
     s.diameter = d;
     const auto w = build_wall(s);
-    const auto& x = w.particles.position;
+    const auto& x = w.anchor;
     const double expected = 3.14159265358979 * d * d / 4 / (std::sqrt(3.0) / 2);
     INFO("D_tar = " << d << ": " << x.cols() << " particles, expected about " << expected);
     CHECK(std::abs(x.cols() / expected - 1) < 3.0 / d);
@@ -23,7 +23,7 @@ TEST_CASE("wall: triangular lattice of spacing d inside the disc at z = -d/2", "
       REQUIRE(x(2, i) == -0.5);
       REQUIRE(x(0, i) * x(0, i) + x(1, i) * x(1, i) <= d * d / 4 * (1 + 1e-9));
     }
-    CHECK(w.particles.velocity.isZero());
+    CHECK(w.velocity.isZero());
   }
 }
 
@@ -32,14 +32,14 @@ TEST_CASE("wall links: lattice neighbours once each, rest length = initial dista
   s.diameter = 12;
   s.spacing = 1.1;
   const auto w = build_wall(s);
-  const auto& x = w.particles.position;
+  const auto& x = w.anchor;
   std::set<std::pair<std::int64_t, std::int64_t>> seen;
   std::vector<int> degree(static_cast<std::size_t>(x.cols()), 0);
   for (std::size_t k = 0; k < w.links.size(); ++k) {
     const auto [a, b] = w.links[k];
     REQUIRE(a < b);
     REQUIRE(seen.insert({a, b}).second);
-    CHECK(w.rest_length[k] == Approx(1.1).epsilon(1e-12));
+    CHECK(w.rest[k] == Approx(1.1).epsilon(1e-12));
     ++degree[static_cast<std::size_t>(a)];
     ++degree[static_cast<std::size_t>(b)];
   }
@@ -61,14 +61,14 @@ TEST_CASE("wall jitter is seeded and keeps rest lengths equal to the initial dis
   s.jitter = 0.1;
   s.seed = 5;
   const auto a = build_wall(s), b = build_wall(s);
-  CHECK(a.particles.position == b.particles.position);
+  CHECK(a.anchor == b.anchor);
   s.seed = 6;
-  CHECK(build_wall(s).particles.position != a.particles.position);
+  CHECK(build_wall(s).anchor != a.anchor);
   for (std::size_t k = 0; k < a.links.size(); ++k) {
     const auto [i, j] = a.links[k];
-    CHECK(a.rest_length[k] == (a.particles.position.col(i) - a.particles.position.col(j)).norm());
+    CHECK(a.rest[k] == (a.anchor.col(i) - a.anchor.col(j)).norm());
   }
-  CHECK((a.particles.position.row(2).array() + 0.5).abs().maxCoeff() <= 0.1);
+  CHECK((a.anchor.row(2).array() + 0.5).abs().maxCoeff() <= 0.1);
 }
 
 TEST_CASE("bad wall specifications are refused", "[wallgen]") {
