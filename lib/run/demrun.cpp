@@ -13,8 +13,8 @@
 #include "dem/checkpoint.hpp"
 #include "dem/progress.hpp"
 #include "dem/simulation.hpp"
-#include "dem/trajectory_writer.hpp"
 #include "io/atomic.hpp"
+#include "run/trajectory_writer.hpp"
 #include "scene/wall.hpp"
 
 namespace gj::dem {

@@ -1,4 +1,4 @@
-#include "dem/trajectory_writer.hpp"
+#include "run/trajectory_writer.hpp"
 
 namespace gj::dem {
 
