@@ -219,10 +219,13 @@ ALL_OUT := $(PSI0_OUT) $(V2_OUT) $(RHEO_OUT) $(STRONG_OUT) $(P)/snapshot.png $(P
 $(P)/report.md: $(ALL_OUT) $(P)/settings.txt $(REPORT_TOOLS) pipelines/studies_report.py
 	@$(REPORT)
 # the estimate's wall time is for make's own -j (read from its command line) and, with WORKERS=N
-# (an environment or make variable), for N workers too (docs/CLUSTER.md)
+# (an environment or make variable), for N workers too (docs/CLUSTER.md); its time step is the one
+# $(BIN)/demrun resolves for the runs' DEMRUN_FLAGS (their contact law), so that a law with a shorter
+# step is priced by it
 WORKERS ?=
 COST = $(PYTHON) pipelines/studies_cost.py --profile $(PROFILE) --dir $(P) --make-pid $$PPID $(if $(WORKERS),--workers $(WORKERS)) \
-  --rate-frictional $(COST_RATE_FRICTIONAL) --rate-frictionless $(COST_RATE_FRICTIONLESS) --e $(RHEO_E) $(if $(FLOAT32),--float32)
+  --rate-frictional $(COST_RATE_FRICTIONAL) --rate-frictionless $(COST_RATE_FRICTIONLESS) --e $(RHEO_E) $(if $(FLOAT32),--float32) \
+  --bin $(BIN) --law '$(DEMRUN_FLAGS)'
 ifneq ($(DRY_CHANGED),)
 $(info make -n: the parameters of $(words $(DRY_CHANGED)) points are new or changed (point.cfg): their files would be remade)
 endif

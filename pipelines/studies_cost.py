@@ -12,7 +12,8 @@ measured times):
   sites per d^3);
 - steps = t_end / dt, dt as demrun resolves it for the runs' contact law (--bin DIR --law
   "DEMRUN FLAGS": demrun is asked, on a one-grain scene with a wall, and its recorded dt read
-  back), or without --bin 0.02 t_c of Hooke's law with k_n = 498 and e (docs/MODEL.md's defaults);
+  back; studies.mk passes its BIN and DEMRUN_FLAGS), or without --bin (or before its tools are
+  built) 0.02 t_c of Hooke's law with k_n = 498 and e (docs/MODEL.md's defaults);
 - a grain at height z above the target (gap 1 d) is in flight from t = 0 until it has hit the
   target (t = z) and left the zone (ZONE_RADIUS more at about u0): the grain-steps are
   N/dt * integral_0^t_end of the fraction still in flight;
@@ -165,6 +166,11 @@ def main():
     ap.add_argument("--workers", type=int, help="also the wall time on this many workers (WORKERS=N)")
     ap.add_argument("points", nargs="*")
     args = ap.parse_args()
+    if args.bin and not all(os.access(os.path.join(args.bin, t), os.X_OK) for t in ("jetgen", "wallgen", "demrun")):
+        # (a study builds its tools after make has read studies.mk, which prints this estimate)
+        print(f"studies_cost: note: no tools in {args.bin} yet: the time step is Hooke's with e = {args.e:g},"
+              f" whatever the runs' law", file=sys.stderr)
+        args.bin = None
     dt = demrun_dt(args.bin, args.law, args.e) if args.bin else 0.02 * contact_time(args.e)
     wanted = set(args.study)
     snapshot = args.snapshot if "snapshot" in wanted else None
