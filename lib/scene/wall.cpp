@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <limits>
 #include <map>
 
 #include "core/error.hpp"
@@ -124,8 +123,6 @@ Wall read_wall_topology(const io::InputFile& in) {
   Wall wall;
   ParticleSet particles = in.particles("wall", 0);
   const auto n = particles.size();
-  if (n > std::numeric_limits<std::int32_t>::max())  // (the links index them as int32)
-    fail("{}: /particles/wall holds {} particles, more than 2^31 - 1", in.path(), n);
   wall.velocity = std::move(particles.velocity);
   h5::Dims dims;
   const auto anchor = h5::read_dataset<double>(in.root(), "particles/wall/anchor", &dims);
