@@ -87,6 +87,38 @@ TEST_CASE("cell list and brute force give identical pair lists, also on cell fac
   }
 }
 
+TEST_CASE("the wall reaches System as built, each particle's links indexed once in link order", "[physics][wall]") {
+  gj::scene::WallSpec ws;
+  ws.diameter = 7;
+  ws.jitter = 0.1;
+  const gj::Wall wall = gj::scene::build_wall(ws);
+  gj::ParticleSet g;
+  g.resize(1);
+  g.position.col(0) = Vector3d(0, 0, 5);
+  const Simulation sim(params(0.2), g, wall, Zone{});
+  const WallTopology& w = sim.system().wall;
+  CHECK(w.anchor == wall.anchor);
+  CHECK(w.links == wall.links);
+  CHECK(w.rest == wall.rest);
+  CHECK(sim.system().x.rightCols(wall.size()) == wall.anchor);
+  // Each link k once at each end: (k, +1) in its first particle's range, (k, -1) in its second's,
+  // each range ascending in k.
+  REQUIRE(w.lstart.size() == static_cast<std::size_t>(wall.size()) + 1);
+  REQUIRE(w.lentries.size() == 2 * wall.links.size());
+  std::vector<int> seen(wall.links.size(), 0);
+  for (Eigen::Index q = 0; q < wall.size(); ++q)
+    for (std::int32_t e = w.lstart[q]; e < w.lstart[q + 1]; ++e) {
+      const auto [k, sign] = w.lentries[e];
+      CHECK(wall.links[k][sign > 0 ? 0 : 1] == q);
+      if (e > w.lstart[q]) CHECK(w.lentries[e - 1].first < k);
+      seen[k] += sign > 0 ? 1 : 2;
+    }
+  CHECK(std::all_of(seen.begin(), seen.end(), [](int v) { return v == 3; }));
+  const Simulation bare(params(0.2, false), g, std::nullopt, Zone{});
+  CHECK(bare.system().wall.lstart == std::vector<std::int32_t>{0});
+  CHECK(bare.system().wall.lentries.empty());
+}
+
 TEST_CASE("grain-wall oblique impacts from 0 to 89 degrees never gain kinetic energy", "[physics][wall][energy]") {
   gj::scene::WallSpec ws;
   ws.diameter = 9;
