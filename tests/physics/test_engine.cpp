@@ -39,10 +39,6 @@ bool same_contact_state(const System& a, const System& b) {
 }
 constexpr double kPi = 3.14159265358979323846;
 
-WallInput wall_input(const gj::scene::Wall& w) {
-  return WallInput{w.particles.position, w.particles.velocity, w.particles.position, w.links, w.rest_length};
-}
-
 DemParams::Resolved params(double mu, bool wall = true) {
   DemParams p;
   p.mu = mu;
@@ -52,7 +48,7 @@ DemParams::Resolved params(double mu, bool wall = true) {
 // A small jet (D 5 d, L 12 d) and a 9 d target: an impact with contacts within a few thousand steps.
 struct SmallScene {
   gj::ParticleSet grains;
-  WallInput wall;
+  gj::Wall wall;
 };
 SmallScene small_scene(std::uint64_t seed) {
   gj::scene::JetSpec js;
@@ -61,7 +57,7 @@ SmallScene small_scene(std::uint64_t seed) {
   js.seed = seed;
   gj::scene::WallSpec ws;
   ws.diameter = 9;
-  return {gj::scene::build_jet(js).grains, wall_input(gj::scene::build_wall(ws))};
+  return {gj::scene::build_jet(js).grains, gj::scene::build_wall(ws)};
 }
 }  // namespace
 
@@ -91,6 +87,38 @@ TEST_CASE("cell list and brute force give identical pair lists, also on cell fac
   }
 }
 
+TEST_CASE("the wall reaches System as built, each particle's links indexed once in link order", "[physics][wall]") {
+  gj::scene::WallSpec ws;
+  ws.diameter = 7;
+  ws.jitter = 0.1;
+  const gj::Wall wall = gj::scene::build_wall(ws);
+  gj::ParticleSet g;
+  g.resize(1);
+  g.position.col(0) = Vector3d(0, 0, 5);
+  const Simulation sim(params(0.2), g, wall, Zone{});
+  const WallTopology& w = sim.system().wall;
+  CHECK(w.anchor == wall.anchor);
+  CHECK(w.links == wall.links);
+  CHECK(w.rest == wall.rest);
+  CHECK(sim.system().x.rightCols(wall.size()) == wall.anchor);
+  // Each link k once at each end: (k, +1) in its first particle's range, (k, -1) in its second's,
+  // each range ascending in k.
+  REQUIRE(w.lstart.size() == static_cast<std::size_t>(wall.size()) + 1);
+  REQUIRE(w.lentries.size() == 2 * wall.links.size());
+  std::vector<int> seen(wall.links.size(), 0);
+  for (Eigen::Index q = 0; q < wall.size(); ++q)
+    for (std::int32_t e = w.lstart[q]; e < w.lstart[q + 1]; ++e) {
+      const auto [k, sign] = w.lentries[e];
+      CHECK(wall.links[k][sign > 0 ? 0 : 1] == q);
+      if (e > w.lstart[q]) CHECK(w.lentries[e - 1].first < k);
+      seen[k] += sign > 0 ? 1 : 2;
+    }
+  CHECK(std::all_of(seen.begin(), seen.end(), [](int v) { return v == 3; }));
+  const Simulation bare(params(0.2, false), g, std::nullopt, Zone{});
+  CHECK(bare.system().wall.lstart == std::vector<std::int32_t>{0});
+  CHECK(bare.system().wall.lentries.empty());
+}
+
 TEST_CASE("grain-wall oblique impacts from 0 to 89 degrees never gain kinetic energy", "[physics][wall][energy]") {
   gj::scene::WallSpec ws;
   ws.diameter = 9;
@@ -105,7 +133,7 @@ TEST_CASE("grain-wall oblique impacts from 0 to 89 degrees never gain kinetic en
       g.position.col(0) = Vector3d(0, 0, -0.5) + Vector3d(0, 0, 1.0 + 1e-6) - 0.01 * v / v.norm();
       g.position.col(0) -= 0.05 * v;
       g.velocity.col(0) = v;
-      Simulation sim(params(mu), g, wall_input(wall), Zone{});
+      Simulation sim(params(mu), g, wall, Zone{});
       const double before = sim.grain_kinetic_energy();
       for (int k = 0; k < 1500; ++k) sim.step();
       INFO("mu = " << mu << ", angle " << deg << " deg");
@@ -134,7 +162,7 @@ JetRun jet_on_target(std::uint64_t seed) {
   ws.diameter = 11;
   const auto wall = gj::scene::build_wall(ws);
   const double r_tar = 5.5;
-  Simulation sim(params(0.2), jet.grains, wall_input(wall), Zone{r_tar + 5, -5});
+  Simulation sim(params(0.2), jet.grains, wall, Zone{r_tar + 5, -5});
   JetRun out;
   out.n = jet.grains.size();
   const Eigen::Index n = out.n;
