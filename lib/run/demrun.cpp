@@ -115,6 +115,34 @@ void check_finite_positive(double v, const char* opt, bool allow_zero = false) {
     fail("{} {:g} is out of range: must be {}", opt, v, allow_zero ? ">= 0" : "> 0");
 }
 
+// The one check of a run's setup, fresh or resumed, before anything is stepped or written: a
+// fresh run's options have been refused one by one already (with the option's name); a resumed
+// run's come from its checkpoint, which may be damaged and must not divide by zero
+// (frame_every), step for ever (dt) or step beyond the stability bound. `where` names the source.
+void check_setup(const Setup& set, bool has_wall, const std::string& where) {
+  const auto& r = set.params;
+  for (const double v : {r.kn, r.eta_n, r.kt, r.eta_t, r.mu, r.kp, r.eta_p, r.dt, r.skin, set.frame_dt,
+                         set.overlap_limit, r.gravity[0], r.gravity[1], r.gravity[2]})
+    if (!std::isfinite(v)) fail("{}: a non-finite value", where);
+  if (!(r.kn > 0 && r.eta_n >= 0 && r.kt >= 0 && r.eta_t >= 0 && r.mu >= 0 && r.kp >= 0 && r.eta_p >= 0 &&
+        r.skin > 0 && set.overlap_limit > 0 && (r.tangential == "none" || r.kt > 0) &&
+        std::isfinite(r.dt_overlap) && r.dt_overlap > 0 && r.dt_overlap <= 0.5))
+    fail("{}: a contact parameter out of range", where);
+  // The bound as the law gives it (an unknown law: InputError naming the record).
+  std::unique_ptr<ContactModel> law;
+  try {
+    law = contact_model(r);
+  } catch (const UsageError& e) {
+    fail("{}: {}", where, e.what());
+  }
+  if (law->linear() != r.linear) fail("{}: dt_overlap does not match the law {}", where, r.normal);
+  const double bound = stability_bound(r, has_wall);
+  if (!(r.dt > 0 && r.dt <= bound))
+    fail("{}: dt {:g} is not in (0, the stability bound]", where, r.dt);
+  if (set.frame_every < 1) fail("{}: frame_every {} must be >= 1", where, set.frame_every);
+  if (!(set.t_end > 0 && set.t_end / r.dt < 1e15)) fail("{}: t_end {:g} is out of range", where, set.t_end);
+}
+
 // What a run starts from: its setup, the files it reads (open until its output is written)
 // and the particles they give.
 struct Inputs {
@@ -148,31 +176,6 @@ void read_resumed(const RunOptions& opt, Inputs& in) {
   set.virial_wall = !p.has("virial_wall") || p.integer("virial_wall", where) != 0;
   set.float32 = p.integer("float32", where) != 0;
   set.overlap_limit = p.real("overlap_limit", where);
-  // The stored values are checked as a fresh run's would be: a damaged checkpoint must not
-  // divide by zero (frame_every), step for ever (dt) or step beyond the stability bound.
-  {
-    const auto& r = set.params;
-    for (const double v : {r.kn, r.eta_n, r.kt, r.eta_t, r.mu, r.kp, r.eta_p, r.dt, r.skin, set.frame_dt,
-                           set.overlap_limit, r.gravity[0], r.gravity[1], r.gravity[2]})
-      if (!std::isfinite(v)) fail("{}: a non-finite value", where);
-    if (!(r.kn > 0 && r.eta_n >= 0 && r.kt >= 0 && r.eta_t >= 0 && r.mu >= 0 && r.kp >= 0 && r.eta_p >= 0 &&
-          r.skin > 0 && set.overlap_limit > 0 && (r.tangential == "none" || r.kt > 0) &&
-          std::isfinite(r.dt_overlap) && r.dt_overlap > 0 && r.dt_overlap <= 0.5))
-      fail("{}: a contact parameter out of range", where);
-    // The bound as the law gives it (an unknown law: InputError naming the record).
-    std::unique_ptr<ContactModel> law;
-    try {
-      law = contact_model(r);
-    } catch (const UsageError& e) {
-      fail("{}: {}", where, e.what());
-    }
-    if (law->linear() != r.linear) fail("{}: dt_overlap does not match the law {}", where, r.normal);
-    const double bound = stability_bound(r, ck_in->has("particles/wall"));
-    if (!(r.dt > 0 && r.dt <= bound))
-      fail("{}: dt {:g} is not in (0, the stability bound]", where, r.dt);
-    if (set.frame_every < 1) fail("{}: frame_every {} must be >= 1", where, set.frame_every);
-    if (!(set.t_end > 0 && set.t_end / r.dt < 1e15)) fail("{}: t_end {:g} is out of range", where, set.t_end);
-  }
   ck_state = h5::read_attrs(h5::open_group(ck_in->root(), "checkpoint"));
   const Parameters& c = ck_state;
   const auto ng = static_cast<Eigen::Index>(c.integer("n_grains", opt.resume));
@@ -273,6 +276,7 @@ void run_demrun(const RunOptions& opt, const io::Provenance& prov) {
   const Parameters& ck_state = in.ck_state;
   ParticleSet& grains = in.grains;
   std::optional<Wall>& wall = in.wall;
+  check_setup(set, wall.has_value(), resuming ? opt.resume + ": /parameters/demrun" : std::string("the options"));
 
   // A step count no machine gets through (a --dt typed in the wrong unit) is refused; a very
   // long run is said so before it starts.
