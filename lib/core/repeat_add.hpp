@@ -7,7 +7,7 @@
 // exact sum stays in the binade and d / u is not a tie (a fractional part of exactly 1/2, where
 // rounding to even depends on x). So the steps that satisfy both are taken at once, x + s D, exact
 // (a multiple of u inside the binade), and the others one by one: the result is bitwise that of
-// the loop. The dormant crystal (lib/dem/simulation.cpp) uses it to move grains only when their
+// the loop. The dormant crystal (lib/dem/dormant.cpp) uses it to move grains only when their
 // positions are read.
 #include <cstdint>
 

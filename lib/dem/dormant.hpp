@@ -54,7 +54,7 @@ class DormantCrystal {
     if (lazy_steps_ != 0) catch_up(s);
   }
   // This step's move of the dormant grains (ab2_step: a step of AB2 after its first; `time`: the
-  // step's start). Far from the zone's edge (dormant_exit_) the move is only counted.
+  // step's start). Far from the zone's edge (exit_time()) the move is only counted.
   DormantMove step(System& s, double dt, bool ab2_step, double time);
   // The scan's view of the crystal for a step that ends at t_next.
   [[nodiscard]] WakeFront front(double t_next) const;

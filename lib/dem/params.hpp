@@ -40,7 +40,7 @@ struct DemParams {
   double skin = 0.2;                    // Verlet-list skin [d]
   // The undisturbed incoming crystal is left out of the force loop until grains within
   // wake_margin of it deviate from its velocity by more than wake_tol of its speed (0: never).
-  // 1e-4: the crystal's neglected motion carries 1e-8 of its kinetic energy (simulation.cpp).
+  // 1e-4: the crystal's neglected motion carries 1e-8 of its kinetic energy (dem/dormant.cpp).
   double wake_tol = 1e-4;
   double wake_margin = 4.0;             // [d]
 

@@ -1,4 +1,4 @@
-// The dormant crystal (lib/dem/simulation.cpp): the undisturbed incoming jet is moved rigidly
+// The dormant crystal (lib/dem/dormant.hpp/.cpp): the undisturbed incoming jet is moved rigidly
 // instead of computed. These tests show what it changes: nothing where nothing disturbs the
 // crystal (bitwise), less than its tolerance allows right after an impact (at 1e-8), and no
 // observable beyond statistical error over a whole run (at the default tolerance); that a wake
@@ -62,8 +62,8 @@ TEST_CASE("a jet in free flight sleeps and moves bitwise as if every grain were 
   auto grains = jet(5, 20, 3);
   // Straight down, its lowest grains cross the zone floor; flying obliquely (0.6, 0, -0.8) u0,
   // grains also leave through the side (the dormant grains' exit time is predicted, not checked
-  // each step: simulation.cpp). Until then the dormant grains' steps are only counted, and
-  // applied whenever the positions are read (Simulation::sync_dormant).
+  // each step: dormant.cpp). Until then the dormant grains' steps are only counted, and
+  // applied whenever the positions are read (DormantCrystal::sync).
   for (const bool oblique : {false, true})
   for (const auto integ : {Integrator::ab2, Integrator::vv}) {
     INFO("integrator " << to_string(integ) << (oblique ? ", oblique" : ""));

@@ -394,9 +394,9 @@ TEST_CASE("steps with a short pair list run on one thread and the rest on all: b
 }
 
 TEST_CASE("AB2's runs split in place as grains scatter: the run of runs remade at every step", "[physics][determinism]") {
-  // A scattering splits the runs of consecutive active particles in place (Simulation::
-  // split_runs); a caller taking the writable system() makes the next step remake them from the
-  // flags (update_runs). Taking it before every step must change nothing, bit for bit, in a run
+  // A scattering splits the runs of consecutive active particles in place (Runs::leave,
+  // dem/integrate.cpp); a caller taking the writable system() makes the next step remake them
+  // from the flags (Runs::update). Taking it before every step must change nothing, bit for bit, in a run
   // where many grains scatter.
   const auto scene = small_scene(3);
   auto run = [&](bool remake) {
