@@ -113,7 +113,6 @@ void Simulation::compute_forces() { engine_->compute(s_, p_.dt); }
 //  6. whether the next step may integrate inside the force pass; the guards.
 void Simulation::step() {
   const double dt = p_.dt;
-  const auto ng = static_cast<std::int64_t>(s_.n_grains);
   const bool euler = !s_.has_history, ab2 = p_.integrator == Integrator::ab2, spin = s_.has_spin;
   // A short pair list is not worth sharing: the step then runs on one thread (bitwise the same
   // results; the several-thread path's fixed costs per step would exceed its gain).
@@ -135,15 +134,9 @@ void Simulation::step() {
   // build is due when one moved more than half the skin), the dormant ones moved rigidly; with
   // AB2, whose step ends there, the scan of post_step is done on the way.
   const double half_skin = (s_.list.cutoff - kDiameter) / 2, limit = half_skin * half_skin;
-  const Eigen::Matrix3Xd& x_ref = s_.list.x_ref;
-  bool moved = x_ref.cols() != s_.x.cols();
+  bool moved = s_.list.x_ref.cols() != s_.x.cols();
   const DormantMove dormant_move = dormant_.step(s_, dt, stage == Stage::ab2, s_.time);
-  double* v_old = ab2 ? s_.v_prev.data() : s_.v.data();  // v(t), a(t), alpha(t)
-  double* a_old = ab2 ? s_.a_prev.data() : s_.a.data();
-  double* alpha_old = spin ? (ab2 ? s_.alpha_prev.data() : s_.alpha.data()) : nullptr;
-  const Integrate in{s_.x.data(), v_old, a_old, s_.v.data(), s_.a.data(), spin ? s_.w.data() : nullptr,
-                     alpha_old, spin ? s_.alpha.data() : nullptr, x_ref.data(), s_.active.data(),
-                     s_.moving.data(), dt, limit, ng, spin};
+  const Integrate in = integration(ab2, limit);
   const FrontScan scan_of = scan_at(s_.v.data(), static_cast<double>(s_.step + 1) * dt);
   // Several threads, AB2: the integration runs inside the force pass's region (step_and_compute)
   // when the last step showed that no particle will have moved beyond half the skin.
@@ -182,6 +175,18 @@ void Simulation::step() {
                        std::sqrt(3.0) * dt * ahead.speed * (1 + 1e-12) + 1e-12;
   list_holds_ = predict && dormant_.wakes() == wakes_before && reach < half_skin * (1 - 1e-9);
   check_guards();
+}
+
+// The integrator's view of the state after step() has swapped the buffers (ab2): v(t), a(t),
+// alpha(t) where they are now, the new velocity and the next acceleration into s_.v, s_.a, s_.alpha.
+Integrate Simulation::integration(bool ab2, double limit) {
+  const bool spin = s_.has_spin;
+  double* v_old = ab2 ? s_.v_prev.data() : s_.v.data();  // v(t), a(t), alpha(t)
+  double* a_old = ab2 ? s_.a_prev.data() : s_.a.data();
+  double* alpha_old = spin ? (ab2 ? s_.alpha_prev.data() : s_.alpha.data()) : nullptr;
+  return {s_.x.data(), v_old, a_old, s_.v.data(), s_.a.data(), spin ? s_.w.data() : nullptr,
+          alpha_old, spin ? s_.alpha.data() : nullptr, s_.list.x_ref.data(), s_.active.data(),
+          s_.moving.data(), p_.dt, limit, s_.n_grains, spin};
 }
 
 void Simulation::run_until(double t_end) {

@@ -113,6 +113,7 @@ class Simulation {
   void carry_contacts(const std::vector<std::int32_t>& map);
   void rebuild_list();
   void compute_forces();
+  [[nodiscard]] Integrate integration(bool ab2, double limit);
   // The end-of-step scan for velocities `v` and a step that ends at t_next.
   [[nodiscard]] FrontScan scan_at(const double* v, double t_next) const {
     return {s_, scattering_.zone(), dormant_.front(t_next), v};
