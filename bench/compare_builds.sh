@@ -20,7 +20,7 @@ command -v taskset >/dev/null || die "needs taskset (apt-get install util-linux)
 [ "$(nproc)" -ge 2 ] || die "needs two cores"
 PAIRS=${PAIRS:-3}; T_END=${T_END:-20}
 JETGEN=${JETGEN:-build/bin/jetgen}; WALLGEN=${WALLGEN:-build/bin/wallgen}
-WORK=$(mkdir -p "${WORK:-$(mktemp -d)}" && cd "${WORK:-.}" && pwd)
+WORK=${WORK:-$(mktemp -d)}; WORK=$(mkdir -p "$WORK" && cd "$WORK" && pwd)
 [ -e "$WORK/jet.h5" ] || "$JETGEN" --diameter 10 --length 200 --fill 0.9 --seed 11 -o "$WORK/jet.h5"
 [ -e "$WORK/wall.h5" ] || "$WALLGEN" --diameter 22 -o "$WORK/wall.h5"
 run() {  # CORE BIN TAG: one run, its wall time in $WORK/TAG.time
