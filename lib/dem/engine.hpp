@@ -1,11 +1,13 @@
 #pragma once
 // The force computation, chosen once per run: a template over the contact law (normal law,
-// tangential law), compiled for a handful of combinations (engine_*.cpp) and called through one
-// virtual function per step, so the inner loops carry no branches on the model.
+// tangential law; engine_impl.hpp), compiled for each combination of laws.cpp's registry and
+// called through one virtual function per step, so the inner loops carry no branches on the
+// model.
 #include <cstdint>
 #include <memory>
 
 #include "dem/params.hpp"
+#include "dem/range_split.hpp"
 #include "dem/system.hpp"
 
 namespace gj::dem {
@@ -30,13 +32,13 @@ class ForceEngine {
   // Several threads, the pair list unchanged since the last compute(): the step's integration
   // and then the forces, as compute() would give them, in one parallel region. Each thread
   // integrates the particles whose rows it owns and goes on to those rows, waiting only where
-  // a row reaches a partner of another thread (engine_impl.hpp). The caller has swapped the
+  // a row reaches a partner of another thread (pairs_parallel.hpp). The caller has swapped the
   // integrator's buffers, so `work` writes the new state into s.x, s.v, s.w and zeroes s.a and
   // s.alpha for the force pass.
   virtual void step_and_compute(System& s, double dt, StepWork& work) = 0;
-  // The step's integration alone (a pair-list build may follow before compute()), each thread
-  // taking the particles whose rows it owns in the force pass.
-  virtual void integrate(System& s, StepWork& work) = 0;
+  // The ranges of rows of the several-thread force pass, which the step's integration alone
+  // (a pair-list build may follow before compute()) shares: RangeSplit::integrate.
+  [[nodiscard]] virtual RangeSplit& split() = 0;
   [[nodiscard]] virtual int history_size() const = 0;
   [[nodiscard]] virtual bool needs_spin() const = 0;
 };

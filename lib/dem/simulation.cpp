@@ -526,7 +526,7 @@ void Simulation::step() {
     work.merge(moved, ahead, found);
     if (moved) throw std::logic_error("Simulation::step: a particle moved beyond half the skin in a step that had none due");
   } else {
-    engine_->integrate(s_, work);
+    engine_->split().integrate(s_, work);
     work.merge(moved, ahead, found);
     if (moved) rebuild_list();
     compute_forces();

@@ -1,5 +1,5 @@
 #pragma once
-// The 3-vectors of the contact loop (engine_impl.hpp), and the few operations the contact law
+// The 3-vectors of the contact loop (pair_contact.hpp), and the few operations the contact law
 // (contact.hpp, law_*.hpp) needs on them: dot, cross and lane-wise arithmetic.
 //
 // Built with AVX2 (the default where the build machine has it, CMakeLists.txt), a 3-vector is one

@@ -298,7 +298,7 @@ TEST_CASE("the same run gives bitwise the same state on 1 and 2 threads", "[phys
 #ifdef _OPENMP
   // One thread takes the single-pass force loop, two and three the pair pass (partners summed at
   // once where one thread owns all their pairs) and the gather for the others, with AB2 mostly
-  // with each thread's integration inside it, and ranges cut by measured times (engine_impl.hpp),
+  // with each thread's integration inside it, and ranges cut by measured times (range_split.hpp),
   // so the cuts differ from run to run.
   const auto scene = small_scene(2);
   for (const double mu : {0.3, 0.0})

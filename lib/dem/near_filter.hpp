@@ -1,0 +1,92 @@
+#pragma once
+// The distance filter of the force pass: which slots of the pair list are within contact
+// distance, over a range of slots at once, without a branch per slot (four slots at a time
+// with AVX2).
+#include <array>
+#include <cstdint>
+#include <cstring>
+
+#include "dem/pass_view.hpp"
+#include "dem/vec4.hpp"
+
+namespace gj::dem {
+
+// Slots are visited in two passes. list_near() tests the distance of every slot in [k0, k1)
+// (row_of: each slot's row, grain i), without a branch: the slots within contact distance are
+// written to `listed` (in slot order; it needs room for k1 - k0 entries, each slot's written
+// at or before its own place), the others' flags cleared (a pair that was touching then has
+// its flag cleared; its other slot state is left as it is, no longer meaningful, System). A
+// listed slot keeps its flag, which pair_contact() reads (pair_contact.hpp). Returns how many
+// were listed. (No branch on the test, which few slots pass, at random: a branch would be
+// mispredicted often, docs/PERFORMANCE.md "The pair list"; on AVX2 four slots are tested at
+// once.) The distance is that of pair_contact(): r2 = dot(r_ij, r_ij), r_ij = x_i - x_j.
+template <class Law>
+inline std::int32_t list_near(const PassView& s, const std::int32_t* row_of, std::int32_t k0, std::int32_t k1,
+                              std::int32_t* listed) {
+  std::int32_t n_near = 0;
+  std::int32_t k = k0;
+#if defined(__AVX2__)
+  // per mask of four lanes: the byte shuffle that packs the kept 32-bit lanes first, and the
+  // bytes of the kept lanes
+  alignas(16) static constexpr std::array<std::array<std::int8_t, 16>, 16> pack = [] {
+    std::array<std::array<std::int8_t, 16>, 16> t{};
+    for (int mask = 0; mask < 16; ++mask) {
+      int o = 0;
+      for (int l = 0; l < 4; ++l)
+        if (mask >> l & 1) {
+          for (int b = 0; b < 4; ++b) t[mask][4 * o + b] = static_cast<std::int8_t>(4 * l + b);
+          ++o;
+        }
+      for (; o < 4; ++o)
+        for (int b = 0; b < 4; ++b) t[mask][4 * o + b] = -1;
+    }
+    return t;
+  }();
+  static constexpr std::array<std::uint32_t, 16> keep = [] {
+    std::array<std::uint32_t, 16> t{};
+    for (int mask = 0; mask < 16; ++mask)
+      for (int l = 0; l < 4; ++l)
+        if (mask >> l & 1) t[mask] |= 0xffu << (8 * l);
+    return t;
+  }();
+  const double* x = s.x;
+  const __m256d touch2 = _mm256_set1_pd(Law::range2), zero = _mm256_setzero_pd();
+  __m128i kv = _mm_add_epi32(_mm_set1_epi32(k0), _mm_setr_epi32(0, 1, 2, 3));
+  const __m128i four = _mm_set1_epi32(4);
+  for (; k + 4 <= k1; k += 4, kv = _mm_add_epi32(kv, four)) {
+    // r_ij of the four slots squared lane by lane, then turned into x^2, y^2, z^2 of the four
+    const auto sq = [&](std::int32_t kk) {
+      const __m256d r = _mm256_sub_pd(load3<V4>(x + 3 * static_cast<std::int64_t>(row_of[kk])).v,
+                                      load3<V4>(x + 3 * static_cast<std::int64_t>(s.partner[kk])).v);
+      return _mm256_mul_pd(r, r);
+    };
+    const __m256d s0 = sq(k), s1 = sq(k + 1), s2 = sq(k + 2), s3 = sq(k + 3);
+    const __m256d t0 = _mm256_unpacklo_pd(s0, s1), t1 = _mm256_unpackhi_pd(s0, s1);
+    const __m256d t2 = _mm256_unpacklo_pd(s2, s3), t3 = _mm256_unpackhi_pd(s2, s3);
+    const __m256d xx = _mm256_permute2f128_pd(t0, t2, 0x20), yy = _mm256_permute2f128_pd(t1, t3, 0x20),
+                  zz = _mm256_permute2f128_pd(t0, t2, 0x31);
+    const __m256d q = _mm256_add_pd(_mm256_add_pd(xx, yy), zz);  // as dot(): (x^2 + y^2) + z^2
+    // within: !(q >= range2) && q != 0 (NaN goes on to contact(), as it always did)
+    const int in = _mm256_movemask_pd(
+        _mm256_andnot_pd(_mm256_cmp_pd(q, touch2, _CMP_GE_OQ), _mm256_cmp_pd(q, zero, _CMP_NEQ_UQ)));
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(listed + n_near),
+                     _mm_shuffle_epi8(kv, _mm_load_si128(reinterpret_cast<const __m128i*>(pack[in].data()))));
+    n_near += __builtin_popcount(static_cast<unsigned>(in));
+    std::uint32_t t;
+    std::memcpy(&t, s.touching + k, 4);
+    t &= keep[in];
+    std::memcpy(s.touching + k, &t, 4);
+  }
+#endif
+  for (; k < k1; ++k) {
+    const PairVec r = get(s.x, row_of[k]) - get(s.x, s.partner[k]);
+    const double q = dot(r, r);
+    const bool in = !(q >= Law::range2) && q != 0.0;
+    listed[n_near] = k;
+    n_near += in;
+    s.touching[k] = static_cast<char>(s.touching[k] & -static_cast<int>(in));
+  }
+  return n_near;
+}
+
+}  // namespace gj::dem

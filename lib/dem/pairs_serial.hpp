@@ -1,0 +1,91 @@
+#pragma once
+// The pair pass on one thread: the forces of every listed pair in contact, summed into each
+// particle's acceleration in the same order of additions as the several-thread pass and its
+// gather (pairs_parallel.hpp), so that the two are bitwise the same.
+#include <algorithm>
+#include <cstdint>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "dem/contact.hpp"
+#include "dem/near_filter.hpp"
+#include "dem/pair_contact.hpp"
+#include "dem/pass_view.hpp"
+#include "dem/system.hpp"
+#include "dem/vec4.hpp"
+
+namespace gj::dem {
+
+// One thread: each pair's force goes straight to both particles (the partner gets it with the
+// opposite sign, its torque as it is). Rows are visited in ascending i and every partner j > i,
+// so each particle receives its reverse pairs in ascending slot order and before its own row:
+// a_p = (own sum + reverse sum) / m is bitwise what the parallel pass and gather give.
+// Precondition: a and alpha of every listed particle are zero. The integration step zeroes
+// each particle's storage for the next acceleration as it reads the last one (Simulation::
+// Integrate), so no separate pass over the awake particles is needed here.
+//
+// The slots within contact distance (list_near over all of them) are visited in one loop over
+// all rows, each slot's row read from `rows` (SlotRows; rows are short, and a loop per row
+// pays a mispredicted exit for each): i's own sum is kept in own_f_ and own_t_ (their storage
+// zero between passes) and finished after the loop, a_i = (own + reverse) / m in the same
+// order of additions as a loop per row. The wall's tethers and links follow
+// (WallForces::serial).
+template <class Law>
+class SerialPairs {
+ public:
+  using V = PairVec;
+  void run(const Law& law, System& sys, double dt, const SlotRows& rows) {
+    if (own_f_.cols() != sys.n_grains) {  // (zero between passes)
+      own_f_.setZero(3, sys.n_grains);
+      if constexpr (Law::needs_spin) own_t_.setZero(3, sys.n_grains);
+    }
+    const PassView s(sys, Law::needs_spin);
+    const Eigen::Index ng = s.n_grains;
+    const std::int32_t* moving = sys.moving.data();
+    const std::int32_t* row_of = rows.data();
+    double* own_f = own_f_.data();
+    double* own_t = Law::needs_spin ? own_t_.data() : nullptr;
+    const std::size_t n_moving = sys.moving.size(), n_moving_grains = sys.moving_grains;
+    const auto n_slots = static_cast<std::int32_t>(sys.list.size());
+    std::int64_t contacts = 0;
+    double max_overlap = 0;
+    ContactForce<V> c;
+    near_.resize(static_cast<std::size_t>(n_slots));
+    std::int32_t* const listed = near_.data();
+    const std::int32_t n_near = list_near<Law>(s, row_of, 0, n_slots, listed);
+    for (std::int32_t h = 0; h < n_near; ++h) {
+      const std::int32_t k = listed[h], i = row_of[k], j = s.partner[k];
+      const V r_ij = get(s.x, i) - get(s.x, j);
+      if (!pair_contact(law, s, i, s.active[i], r_ij, dot(r_ij, r_ij), k, j, dt, c)) continue;
+      put(own_f, i, get(own_f, i) + c.force);
+      put(s.a, j, get(s.a, j) - c.force);
+      if constexpr (Law::needs_spin) {
+        put(own_t, i, get(own_t, i) + c.torque);
+        if (j < ng) put(s.alpha, j, get(s.alpha, j) + c.torque);
+      }
+      ++contacts;
+      max_overlap = std::max(max_overlap, c.overlap);
+    }
+    for (std::size_t m = 0; m < n_moving_grains; ++m) {
+      const Eigen::Index i = moving[m];
+      put(s.a, i, (get(own_f, i) + get(s.a, i)) / kMass);
+      put(own_f, i, zero_vector<V>());
+      if constexpr (Law::needs_spin) {
+        put(s.alpha, i, (get(own_t, i) + get(s.alpha, i)) / kInertia);
+        put(own_t, i, zero_vector<V>());
+      }
+    }
+    for (auto m = n_moving_grains; m < n_moving; ++m)  // the wall: reverse pairs only
+      col(s.a, moving[m]) = (Vec3::Zero() + col(s.a, moving[m])) / kMass;
+    sys.contacts = contacts;
+    sys.max_overlap = max_overlap;
+    sys.gathered = 0;
+  }
+
+ private:
+  Eigen::Matrix3Xd own_f_, own_t_;  // each grain's own sum (zero between passes)
+  std::vector<std::int32_t> near_;  // list_near's list
+};
+
+}  // namespace gj::dem
