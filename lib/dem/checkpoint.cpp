@@ -58,7 +58,7 @@ void write_checkpoint(const std::string& path, const io::OutputFile& traj, const
   Parameters p;
   p.set("step", static_cast<std::int64_t>(s.step));
   p.set("time", s.time);
-  p.set("has_history", static_cast<std::int64_t>(s.has_history));
+  p.set("has_history", static_cast<std::int64_t>(s.has_previous_step));  // (the file's name for it)
   p.set("n_grains", static_cast<std::int64_t>(s.n_grains));
   p.set("n_wall", static_cast<std::int64_t>(s.n_wall));
   p.set("wake_h_cut", wake.h_cut);
@@ -211,7 +211,7 @@ System& restore_checkpoint(Simulation& sim, const io::InputFile& ck, const Param
   for (Eigen::Index i = 0; i < s.n_grains; ++i) s.state[i] = s.active[i] ? 0 : 1;
   s.step = c.integer("step", path);
   s.time = c.real("time", path);
-  s.has_history = c.integer("has_history", path) != 0;
+  s.has_previous_step = c.integer("has_history", path) != 0;
   h5::Dims dims, sdims;
   const auto flat = h5::read_dataset<std::int64_t>(ck.root(), "checkpoint/pairs", &dims);
   const auto springs = h5::read_dataset<double>(ck.root(), "checkpoint/springs", &sdims);

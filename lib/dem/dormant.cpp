@@ -185,8 +185,8 @@ void DormantCrystal::settle(System& s, const std::vector<char>& woken, double to
   const Eigen::Index ng = s.n_grains;
   const double reach = kDiameter - tolerated;  // |r + s u| = reach gives the shift s
   double overlap = 0, shift = 0;
-  for (std::size_t m = 0; m < s.moving_grains; ++m) {
-    const auto i = s.moving[m];
+  for (std::size_t m = 0; m < s.awake_grains; ++m) {
+    const auto i = s.awake[m];
     for (auto k = L.start[i]; k < L.start[i + 1]; ++k) {
       const auto j = L.partner[k];
       const bool wi = woken[i], wj = j < ng && woken[j];

@@ -17,7 +17,7 @@ namespace gj::dem {
 class StepWork {
  public:
   virtual ~StepWork() = default;
-  // Steps entries [m0, m1) of System::moving, on thread `thread` of the team.
+  // Steps entries [m0, m1) of System::awake, on thread `thread` of the team.
   virtual void integrate(std::int64_t m0, std::int64_t m1, int thread) = 0;
   // Moves share `thread` of `team` of the dormant grains.
   virtual void dormant(int thread, int team) = 0;

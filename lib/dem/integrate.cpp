@@ -11,15 +11,15 @@ void Runs::update(const System& s) {
   version_ = s.list_version;
   flags_changed_ = false;
   runs_.clear();
-  const auto n = static_cast<std::int64_t>(s.moving.size()), ng = static_cast<std::int64_t>(s.n_grains);
+  const auto n = static_cast<std::int64_t>(s.awake.size()), ng = static_cast<std::int64_t>(s.n_grains);
   for (std::int64_t m = 0; m < n;) {
-    const std::int64_t i = s.moving[m];
+    const std::int64_t i = s.awake[m];
     if (!s.active[i]) {
       ++m;
       continue;
     }
     std::int64_t len = 1;
-    while (m + len < n && s.moving[m + len] == i + len && s.active[i + len] && (i + len < ng) == (i < ng)) ++len;
+    while (m + len < n && s.awake[m + len] == i + len && s.active[i + len] && (i + len < ng) == (i < ng)) ++len;
     runs_.push_back({m, static_cast<std::int32_t>(i), static_cast<std::int32_t>(len)});
     m += len;
   }
@@ -59,7 +59,7 @@ void freeze(System& s, Eigen::Index i) {
 namespace {
 #if defined(__AVX2__)
 // Integrate::check and FrontScan for the four consecutive particles i .. i + 3 (entries m .. m
-// + 3 of System::moving) of a run, four lanes at a time: their positions (and reference
+// + 3 of System::awake) of a run, four lanes at a time: their positions (and reference
 // positions) are 12 consecutive doubles, turned into x, y and z of the four. The same IEEE
 // operations per particle as the scalar code, so the same findings; the rare particle that
 // leaves or may be the front is then handled alone.
@@ -90,7 +90,7 @@ template <bool Predict>
   __m256d x, y, z;
   transpose(a, b, c, x, y, z);
   int leave = 0, high = 0;
-  if (m < scan.moving_grains)  // (a run is all grains or all wall particles) x^2 + y^2 > r2 || z < z_min
+  if (m < scan.awake_grains)  // (a run is all grains or all wall particles) x^2 + y^2 > r2 || z < z_min
     leave = _mm256_movemask_pd(_mm256_or_pd(
         _mm256_cmp_pd(_mm256_add_pd(_mm256_mul_pd(x, x), _mm256_mul_pd(y, y)), _mm256_set1_pd(scan.r2), _CMP_GT_OQ),
         _mm256_cmp_pd(z, _mm256_set1_pd(scan.z_min), _CMP_LT_OQ)));
@@ -184,7 +184,7 @@ void IntegrationWork::run(std::int64_t m0, std::int64_t m1, Thread& t) {
     }
   } else {
     for (std::int64_t m = m0; m < m1; ++m)
-      if (in.update<S, Predict>(m, moved, ahead)) scan(m, in.moving[m], t.leaving, wake);
+      if (in.update<S, Predict>(m, moved, ahead)) scan(m, in.awake[m], t.leaving, wake);
   }
   t.moved = moved;
   t.wake = wake;
@@ -192,10 +192,10 @@ void IntegrationWork::run(std::int64_t m0, std::int64_t m1, Thread& t) {
 }
 
 void verlet_second_half(System& s, double dt, const FrontScan& scan, Scan& found) {
-  const auto nm = static_cast<std::int64_t>(s.moving.size());
+  const auto nm = static_cast<std::int64_t>(s.awake.size());
   const auto ng = static_cast<std::int64_t>(s.n_grains);
   const bool spin = s.has_spin;
-  const std::int32_t* mv = s.moving.data();
+  const std::int32_t* mv = s.awake.data();
 #pragma omp parallel
   {
     std::vector<std::int32_t> leaving_l;

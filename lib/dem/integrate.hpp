@@ -26,7 +26,7 @@ namespace gj::dem {
 enum class Stage { ab2, euler_start, verlet_first_half };
 
 // One integration stage of awake particles. Stage::ab2: runs of consecutive ones (ab2_run), then
-// check() per particle. Otherwise particle m (an entry of System::moving) alone, update():
+// check() per particle. Otherwise particle m (an entry of System::awake) alone, update():
 // Stage::euler_start or Stage::verlet_first_half. Simulation::step has swapped the buffers of AB2
 // and Euler before: v, a, alpha point at v(t), a(t), alpha(t) (System::v_prev, a_prev,
 // alpha_prev now) and v_prev, a_prev, alpha_prev at the storage that receives the new velocity
@@ -40,7 +40,7 @@ struct Integrate {
   double *x, *v, *a, *v_prev, *a_prev, *w, *alpha, *alpha_prev;
   const double* x_ref;
   const char* active;
-  const std::int32_t* moving;
+  const std::int32_t* awake;
   double dt, limit;
   Eigen::Index n_grains;
   bool spin;
@@ -54,7 +54,7 @@ struct Integrate {
   [[gnu::always_inline]] bool update(std::int64_t m, bool& moved, Ahead& ahead) const {
     static_assert(S != Stage::ab2, "AB2 steps go through ab2_run and check");
     constexpr bool euler = S == Stage::euler_start;
-    const auto i = moving[m];
+    const auto i = awake[m];
     if (!active[i]) return false;
     const std::int64_t o = 3 * static_cast<std::int64_t>(i);
     double d2 = 0;
@@ -134,7 +134,7 @@ struct Integrate {
   }
 };
 
-// A run of consecutive entries m .. m + len - 1 of System::moving that hold the consecutive
+// A run of consecutive entries m .. m + len - 1 of System::awake that hold the consecutive
 // particles i .. i + len - 1, all active and all grains or all wall particles: AB2 steps them
 // over their contiguous storage at once (Integrate::ab2_run).
 struct Run {
@@ -168,7 +168,7 @@ class Runs {
 void freeze(System& s, Eigen::Index i);
 
 // The integration of one step, for the force engine to call per range of particles (from inside
-// its parallel region, or from ForceEngine::integrate). Each thread keeps its own findings;
+// its parallel region, or from RangeSplit::integrate). Each thread keeps its own findings;
 // merged after.
 class IntegrationWork final : public StepWork {
  public:

@@ -60,8 +60,8 @@ class ParallelPairs {
     if (static_cast<int>(paired_.size()) < split.n_ranges) paired_ = std::vector<Flag>(split.n_ranges);
     const PassView shared(sys, Law::needs_spin);
     const Eigen::Index ng = sys.n_grains;
-    const std::int32_t* moving = sys.moving.data();
-    const auto n_rows = static_cast<std::int64_t>(sys.moving_grains), n_moving = static_cast<std::int64_t>(sys.moving.size());
+    const std::int32_t* awake = sys.awake.data();
+    const auto n_rows = static_cast<std::int64_t>(sys.awake_grains), n_awake = static_cast<std::int64_t>(sys.awake.size());
     const char* direct_of = split.direct.data();
     const std::int64_t* rows = split.rows.data();
     const int n_ranges = split.n_ranges;
@@ -96,7 +96,7 @@ class ParallelPairs {
         for (int r = me; r < n_ranges; r += team) {
           const auto t0 = Clock::now();
           if (r == 0) {
-            work->integrate(n_rows, n_moving, me);
+            work->integrate(n_rows, n_awake, me);
             report(ready[n_ranges], pass, 1);
           }
           report(ready[r], pass, 0);
@@ -128,7 +128,7 @@ class ParallelPairs {
         listed[n_near] = std::numeric_limits<std::int32_t>::max();  // (a sentinel past the last)
         const std::int32_t* h = listed;
         for (auto m = rows[r]; m < rows[r + 1]; ++m) {
-          const Eigen::Index i = moving[m];
+          const Eigen::Index i = awake[m];
           const bool ai = s.active[i];
           const V x_i = get(s.x, i);
           V f_i = zero_vector<V>(), t_i = zero_vector<V>();  // the sum over i's own pairs, in slot order

@@ -42,11 +42,11 @@ class SerialPairs {
     }
     const PassView s(sys, Law::needs_spin);
     const Eigen::Index ng = s.n_grains;
-    const std::int32_t* moving = sys.moving.data();
+    const std::int32_t* awake = sys.awake.data();
     const std::int32_t* row_of = rows.data();
     double* own_f = own_f_.data();
     double* own_t = Law::needs_spin ? own_t_.data() : nullptr;
-    const std::size_t n_moving = sys.moving.size(), n_moving_grains = sys.moving_grains;
+    const std::size_t n_awake = sys.awake.size(), n_awake_grains = sys.awake_grains;
     const auto n_slots = static_cast<std::int32_t>(sys.list.size());
     std::int64_t contacts = 0;
     double max_overlap = 0;
@@ -67,8 +67,8 @@ class SerialPairs {
       ++contacts;
       max_overlap = std::max(max_overlap, c.overlap);
     }
-    for (std::size_t m = 0; m < n_moving_grains; ++m) {
-      const Eigen::Index i = moving[m];
+    for (std::size_t m = 0; m < n_awake_grains; ++m) {
+      const Eigen::Index i = awake[m];
       put(s.a, i, (get(own_f, i) + get(s.a, i)) / kMass);
       put(own_f, i, zero_vector<V>());
       if constexpr (Law::needs_spin) {
@@ -76,8 +76,8 @@ class SerialPairs {
         put(own_t, i, zero_vector<V>());
       }
     }
-    for (auto m = n_moving_grains; m < n_moving; ++m)  // the wall: reverse pairs only
-      col(s.a, moving[m]) = (Vec3::Zero() + col(s.a, moving[m])) / kMass;
+    for (auto m = n_awake_grains; m < n_awake; ++m)  // the wall: reverse pairs only
+      col(s.a, awake[m]) = (Vec3::Zero() + col(s.a, awake[m])) / kMass;
     sys.contacts = contacts;
     sys.max_overlap = max_overlap;
     sys.gathered = 0;

@@ -16,10 +16,10 @@ void SlotRows::update(const System& sys) {
   if (version_ == sys.list_version) return;
   version_ = sys.list_version;
   row_of_.resize(sys.list.size());
-  const auto n_rows = static_cast<std::int64_t>(sys.moving_grains);
+  const auto n_rows = static_cast<std::int64_t>(sys.awake_grains);
 #pragma omp parallel for schedule(static)
   for (std::int64_t m = 0; m < n_rows; ++m) {
-    const auto i = sys.moving[m];
+    const auto i = sys.awake[m];
     std::fill(row_of_.begin() + sys.list.start[i], row_of_.begin() + sys.list.start[i + 1], i);
   }
 }

@@ -14,9 +14,9 @@ void RangeSplit::update(const System& sys, int ranges) {
   RangeSplit& sp = *this;
   if (sp.version == sys.list_version && sp.n_ranges == ranges) return;
   const auto& L = sys.list;
-  const auto n_rows = static_cast<std::int64_t>(sys.moving_grains);
+  const auto n_rows = static_cast<std::int64_t>(sys.awake_grains);
   const Eigen::Index ng = sys.n_grains;
-  const std::span<const std::int32_t> grains(sys.moving.data(), sys.moving_grains);
+  const std::span<const std::int32_t> grains(sys.awake.data(), sys.awake_grains);
   if (sp.n_ranges == ranges && sp.version >= 0) {
     std::vector<double> density(ranges);
     for (int c = 0; c < ranges; ++c)
@@ -34,7 +34,7 @@ void RangeSplit::update(const System& sys, int ranges) {
   std::vector<std::int32_t>& first_slot = sp.slots;  // rows ascend, so each range's slots are contiguous
   first_slot.resize(ranges + 1);
   for (int c = 0; c <= ranges; ++c)
-    first_slot[c] = sp.rows[c] < n_rows ? L.start[sys.moving[sp.rows[c]]] : static_cast<std::int32_t>(L.size());
+    first_slot[c] = sp.rows[c] < n_rows ? L.start[sys.awake[sp.rows[c]]] : static_cast<std::int32_t>(L.size());
   auto range_of_slot = [&](std::int32_t k) {
     int c = 0;
     while (k >= first_slot[c + 1]) ++c;
@@ -56,7 +56,7 @@ void RangeSplit::update(const System& sys, int ranges) {
       if (r != c) needed[r] = std::max(needed[r], need);
     };
     for (auto m = sp.rows[c]; m < sp.rows[c + 1]; ++m) {
-      const auto p = sys.moving[m];
+      const auto p = sys.awake[m];
       const auto r0 = L.rstart[p], r1 = L.rstart[p + 1];
       const bool is_direct = r0 == r1 || (range_of_slot(L.rslot[r0]) == c && range_of_slot(L.rslot[r1 - 1]) == c);
       sp.direct[p] = is_direct;
@@ -78,10 +78,10 @@ void RangeSplit::update(const System& sys, int ranges) {
     for (int r = 0; r <= ranges; ++r)
       if (needed[r] > 0) sp.waits[c].push_back({r, needed[r]});
   }
-  for (auto m = sys.moving_grains; m < sys.moving.size(); ++m) {  // the wall (after the grains)
-    const auto p = sys.moving[m];
+  for (auto m = sys.awake_grains; m < sys.awake.size(); ++m) {  // the wall (after the grains)
+    const auto p = sys.awake[m];
     const int c = L.rstart[p] < L.rstart[p + 1] ? range_of_slot(L.rslot[L.rstart[p + 1] - 1])
-                                                : static_cast<int>((m - sys.moving_grains) % ranges);
+                                                : static_cast<int>((m - sys.awake_grains) % ranges);
     sp.gathered[c].push_back(p);
   }
   sp.gather_waits.assign(ranges, {});
@@ -102,9 +102,9 @@ void RangeSplit::update(const System& sys, int ranges) {
 
 void RangeSplit::integrate(System& s, StepWork& work) {
   const int threads = max_threads();
-  const auto n_rows = static_cast<std::int64_t>(s.moving_grains), n_moving = static_cast<std::int64_t>(s.moving.size());
+  const auto n_rows = static_cast<std::int64_t>(s.awake_grains), n_awake = static_cast<std::int64_t>(s.awake.size());
   if (threads == 1) {
-    work.integrate(0, n_moving, 0);
+    work.integrate(0, n_awake, 0);
     work.dormant(0, 1);
     return;
   }
@@ -120,7 +120,7 @@ void RangeSplit::integrate(System& s, StepWork& work) {
     for (int c = me; c < ranges; c += team) {
       const auto t0 = Clock::now();
       work.integrate(cuts[c], cuts[c + 1], me);
-      if (c == 0) work.integrate(n_rows, n_moving, me);  // the wall
+      if (c == 0) work.integrate(n_rows, n_awake, me);  // the wall
       if (timed) timed[c].seconds += std::chrono::duration<double>(Clock::now() - t0).count();
     }
     work.dormant(me, team);

@@ -4,7 +4,7 @@
 // same ranges so that each thread integrates the particles whose rows it then computes. Made
 // anew with each pair list, from the pair list alone (no contact law: compiled once,
 // range_split.cpp):
-// - the ranges: range c holds entries rows[c] .. rows[c+1] of System::moving, visited in
+// - the ranges: range c holds entries rows[c] .. rows[c+1] of System::awake, visited in
 //   ascending order as with one thread; they are cut for equal time, each range's work being
 //   timed (busy) and the next cuts placed by those times (dem/balance.hpp);
 // - which particles are "direct": every pair in which the particle is the partner, and its own
@@ -39,7 +39,7 @@ struct Wait {
 struct RangeSplit {
   std::int64_t version = -1;  // System::list_version it was made for
   int n_ranges = 0;
-  std::vector<std::int64_t> rows;         // range c: entries rows[c] .. rows[c+1] of System::moving
+  std::vector<std::int64_t> rows;         // range c: entries rows[c] .. rows[c+1] of System::awake
   std::vector<std::int32_t> first;        // range c: the grains with indices in [first[c], first[c+1])
   std::vector<Busy> busy;                 // time spent on each range since the split
   std::vector<std::vector<Wait>> waits;   // per range: the most it needs of each other one

@@ -50,12 +50,12 @@ Simulation::Simulation(const DemParams::Resolved& params, const ParticleSet& gra
 // --- The pair list -----------------------------------------------------------------------------
 
 void Simulation::rebuild_list() {
-  s_.moving.clear();
+  s_.awake.clear();
   for (Eigen::Index i = 0; i < s_.n_grains; ++i)
-    if (s_.active[i] && !s_.dormant[i]) s_.moving.push_back(static_cast<std::int32_t>(i));
-  s_.moving_grains = s_.moving.size();
-  for (Eigen::Index q = 0; q < s_.n_wall; ++q) s_.moving.push_back(static_cast<std::int32_t>(s_.n_grains + q));
-  PairList next = build_cell_list(s_.x, s_.moving, s_.n_grains, kDiameter + p_.skin, std::move(s_.list.x_ref));
+    if (s_.active[i] && !s_.dormant[i]) s_.awake.push_back(static_cast<std::int32_t>(i));
+  s_.awake_grains = s_.awake.size();
+  for (Eigen::Index q = 0; q < s_.n_wall; ++q) s_.awake.push_back(static_cast<std::int32_t>(s_.n_grains + q));
+  PairList next = build_cell_list(s_.x, s_.awake, s_.n_grains, kDiameter + p_.skin, std::move(s_.list.x_ref));
   // The whole contact state follows its pair into the new slots (springs, flags and the forces
   // of the last computation, which the virial of a frame reads), so a build at any moment leaves
   // the system as it was. Only the pairs in contact have any (System): the other slots get a
@@ -108,7 +108,7 @@ void Simulation::compute_forces() { engine_->compute(s_, p_.dt); }
 //  6. whether the next step may integrate inside the force pass; the guards.
 void Simulation::step() {
   const double dt = p_.dt;
-  const bool euler = !s_.has_history, ab2 = p_.integrator == Integrator::ab2, spin = s_.has_spin;
+  const bool euler = !s_.has_previous_step, ab2 = p_.integrator == Integrator::ab2, spin = s_.has_spin;
   // A short pair list is not worth sharing: the step then runs on one thread (bitwise the same
   // results; the several-thread path's fixed costs per step would exceed its gain).
   // A longer one runs on the team or on one thread as team_choice_ has found faster (its steps
@@ -127,7 +127,7 @@ void Simulation::step() {
     s_.v.swap(s_.v_prev);
     s_.a.swap(s_.a_prev);
     if (spin) s_.alpha.swap(s_.alpha_prev);
-    s_.has_history = true;
+    s_.has_previous_step = true;
   }
   // 2. The awake particles are integrated (and checked against the list's reference positions: a
   // build is due when one moved more than half the skin), the dormant ones moved rigidly; with
@@ -161,7 +161,7 @@ void Simulation::step() {
     compute_forces();
   }
   // 4. Velocity Verlet's second half-kick, on the list's awake particles (the list, hence
-  // moving, may be new).
+  // awake list, may be new).
   if (stage == Stage::verlet_first_half) verlet_second_half(s_, dt, scan_at(s_.v.data(), s_.time), found);
   // 5. Scattering and wakes.
   const auto wakes_before = dormant_.wakes();
@@ -186,7 +186,7 @@ Integrate Simulation::integration(bool ab2, double limit) {
   double* alpha_old = spin ? (ab2 ? s_.alpha_prev.data() : s_.alpha.data()) : nullptr;
   return {s_.x.data(), v_old, a_old, s_.v.data(), s_.a.data(), spin ? s_.w.data() : nullptr,
           alpha_old, spin ? s_.alpha.data() : nullptr, s_.list.x_ref.data(), s_.active.data(),
-          s_.moving.data(), p_.dt, limit, s_.n_grains, spin};
+          s_.awake.data(), p_.dt, limit, s_.n_grains, spin};
 }
 
 void Simulation::run_until(double t_end) {
@@ -199,8 +199,8 @@ void Simulation::post_step(Scan& scan) {
   // grains leaving now were awake in this step).
   double h_front = -std::numeric_limits<double>::infinity();
   if (scan.wake)
-    for (std::size_t m = 0; m < s_.moving.size(); ++m) {
-      const auto i = s_.moving[m];
+    for (std::size_t m = 0; m < s_.awake.size(); ++m) {
+      const auto i = s_.awake[m];
       if (s_.active[i] && scan_of.disturbed(static_cast<std::int64_t>(m), i)) h_front = std::max(h_front, scan_of.height(i));
     }
   if (!scan.leaving.empty()) scatter(scan.leaving);

@@ -21,7 +21,7 @@ struct Scan {
   bool wake = false;
 };
 
-// The scan itself, per awake particle i (entry m of System::moving) at the end of a step:
+// The scan itself, per awake particle i (entry m of System::awake) at the end of a step:
 // whether it leaves the zone, and whether it is a disturbed particle (a wall particle, or a grain
 // off the crystal's velocity by more than wake_tol) beyond h_wake, the height at which the
 // front calls for a wake at the end of this step. Only particles that near the cut are tested
@@ -31,25 +31,25 @@ struct Scan {
 struct FrontScan {
   FrontScan(const System& s, const Zone& zone, const WakeFront& f, const double* velocities)
       : x(s.x.data()), v(velocities), r2(zone.radius * zone.radius), z_min(zone.z_min), front(f.on),
-        dv_max(f.dv_max), h_wake(f.h_wake), u(f.u), up(f.up), moving_grains(static_cast<std::int64_t>(s.moving_grains)) {}
+        dv_max(f.dv_max), h_wake(f.h_wake), u(f.u), up(f.up), awake_grains(static_cast<std::int64_t>(s.awake_grains)) {}
   const double* x;
   const double* v;
   double r2, z_min;
   bool front;
   double dv_max, h_wake;
   Eigen::Vector3d u, up;
-  std::int64_t moving_grains;
+  std::int64_t awake_grains;
   [[nodiscard]] bool leaves(Eigen::Index i) const {
     const double px = x[3 * i], py = x[3 * i + 1];
     return px * px + py * py > r2 || x[3 * i + 2] < z_min;
   }
   [[nodiscard]] double height(Eigen::Index i) const { return up.dot(Eigen::Map<const Eigen::Vector3d>(x + 3 * i)); }
   [[nodiscard]] bool disturbed(std::int64_t m, Eigen::Index i) const {
-    return m >= moving_grains || (Eigen::Map<const Eigen::Vector3d>(v + 3 * i) - u).cwiseAbs().maxCoeff() > dv_max;
+    return m >= awake_grains || (Eigen::Map<const Eigen::Vector3d>(v + 3 * i) - u).cwiseAbs().maxCoeff() > dv_max;
   }
   [[gnu::always_inline]] void operator()(std::int64_t m, Eigen::Index i, std::vector<std::int32_t>& leaving,
                                          bool& wake) const {
-    if (m < moving_grains && leaves(i)) leaving.push_back(static_cast<std::int32_t>(i));
+    if (m < awake_grains && leaves(i)) leaving.push_back(static_cast<std::int32_t>(i));
     if (front && height(i) > h_wake && disturbed(m, i)) wake = true;
   }
 };

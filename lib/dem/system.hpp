@@ -38,11 +38,11 @@ struct System {
   // Grains riding with the undisturbed incoming crystal (see Simulation: they move rigidly and
   // are left out of the pair list and the force loop until the disturbance comes near).
   std::vector<char> dormant;
-  // The awake particles, ascending: grains in flight and not dormant (the first moving_grains),
+  // The awake particles, ascending: grains in flight and not dormant (the first awake_grains),
   // then the wall. Refreshed at every pair-list build; a grain that scatters in between stays
   // listed (inactive) until the next build.
-  std::vector<std::int32_t> moving;
-  std::size_t moving_grains = 0;
+  std::vector<std::int32_t> awake;
+  std::size_t awake_grains = 0;
   WallTopology wall;
 
   PairList list;
@@ -54,16 +54,16 @@ struct System {
   Eigen::Matrix3Xd pair_force;        // force on i of each listed pair
   Eigen::Matrix3Xd pair_torque;       // torque on i (= on j) of each pair (has_spin only)
   std::vector<char> touching;         // per pair slot: in contact at the last force computation
-  std::int64_t list_version = 0;      // changes whenever `list` (hence `moving`) is replaced
+  std::int64_t list_version = 0;      // changes whenever `list` (hence `awake`) is replaced
 
   std::int64_t step = 0;
   double time = 0;
-  bool has_history = false;           // AB2: a_prev and v_prev hold the previous step
+  bool has_previous_step = false;     // AB2: a_prev and v_prev hold the previous step
 
   // Per-step diagnostics from the force computation.
   std::int64_t contacts = 0;
   double max_overlap = 0;
-  std::int64_t gathered = 0;  // several threads: awake particles summed from their slots (engine_impl.hpp)
+  std::int64_t gathered = 0;  // several threads: awake particles summed from their slots (pairs_parallel.hpp)
   Eigen::Vector3d target_force = Eigen::Vector3d::Zero();  // force of the grains on the wall
 
   [[nodiscard]] Eigen::Index size() const { return n_grains + n_wall; }

@@ -351,7 +351,7 @@ TEST_CASE("the same run gives bitwise the same state on 1 and 2 threads", "[phys
         REQUIRE(a.contacts > 0);
         // both paths were taken: grains gathered from their slots, and grains summed at once
         CHECK(b.gathered > b.n_wall);
-        CHECK(b.gathered < static_cast<std::int64_t>(b.moving.size()));
+        CHECK(b.gathered < static_cast<std::int64_t>(b.awake.size()));
         // AB2 integrates inside the force pass in every step but the first and those with a
         // pair-list build (and the step after a wake); velocity Verlet never does
         if (integ == Integrator::ab2)
