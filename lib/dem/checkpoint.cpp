@@ -12,6 +12,7 @@
 #include <stdexcept>
 
 #include "core/error.hpp"
+#include "core/threads.hpp"
 #include "io/atomic.hpp"
 
 namespace gj::dem {
@@ -97,6 +98,11 @@ void write_checkpoint_apart(const std::string& path, const io::OutputFile& traj,
   // The trajectory's pending writes go out here, in this process: the child only reads the file
   // (space it allocated would be unknown to this process's HDF5).
   h5::flush(traj.root());
+  // A forked child has no OpenMP team (only the forking thread goes on in it), and its first
+  // region of several threads would wait for ever for threads that do not exist. So the work
+  // that may run on several threads, bringing the dormant crystal up to date, is done here,
+  // before the fork, and the child runs its regions on its one thread.
+  (void)sim.system();
   int pipe_fds[2];
   if (::pipe(pipe_fds) != 0) fail("{}: cannot write the checkpoint: {}", path, std::strerror(errno));
   std::fflush(nullptr);
@@ -109,6 +115,7 @@ void write_checkpoint_apart(const std::string& path, const io::OutputFile& traj,
   }
   if (pid == 0) {  // the child: write, report, and leave without running exit handlers
     ::close(pipe_fds[0]);
+    set_threads(1);
     if (const int null = ::open("/dev/null", O_WRONLY); null >= 0) ::dup2(null, STDERR_FILENO);  // glibc's abort text
     std::string why;
     try {

@@ -22,3 +22,18 @@ expect() {  # STATUS PATTERN CMD...: exit status, one stderr line matching PATTE
   [ -z "$(ls -A | grep '\.tmp\.')" ] || { bad "temporary left behind: $*"; return; }
   ok
 }
+# same A B: every dataset of A and B equal, bit for bit
+same() {
+  "$py" - "$@" <<'PY'
+import sys, h5py, numpy as np
+def data(path):
+    out = {}
+    with h5py.File(path) as f:
+        f.visititems(lambda n, o: out.__setitem__(n, o[()]) if isinstance(o, h5py.Dataset) and not n.startswith("parameters") else None)
+    return out
+a, b = data(sys.argv[1]), data(sys.argv[2])
+assert a.keys() == b.keys(), a.keys() ^ b.keys()
+for k in a:
+    assert np.array_equal(a[k], b[k]), f"{k} differs"
+PY
+}

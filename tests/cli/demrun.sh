@@ -98,6 +98,21 @@ for k in a:
     assert np.array_equal(a[k], c[k]), f"threads differ in {k}"
 PY
 
+# A checkpoint between frames of a run on two threads whose dormant crystal is large (over 4,096
+# grains, which are brought up to date on several threads): the checkpoint's writer, a forked
+# child, has no OpenMP team, so the parent brings the crystal up to date before the fork and the
+# child runs on one thread. Before that, the child hung in its first parallel region and the run
+# with it (the KILL timeout ends such a run).
+"$bin/jetgen" --diameter 10 --length 60 --fill 0.9 --seed 4 -o crystal_jet.h5 || exit 1
+timeout -s KILL 60 "$D" --jet crystal_jet.h5 --wall wall.h5 --t-end 1 --frame-dt 5 --checkpoint-dt 0.5 --threads 2 \
+  --checkpoint crystal_ck.h5 --progress none -o crystal.h5 && ok || bad "a run on 2 threads hung or failed at a checkpoint"
+"$py" -c 'import h5py, sys
+ck = h5py.File("crystal_ck.h5")
+sys.exit(not (ck["checkpoint/dormant"][()].sum() > 4096 and ck["checkpoint"].attrs["step"] > 0))' \
+  && ok || bad "the checkpoint lacks its dormant crystal"
+"$D" --jet crystal_jet.h5 --wall wall.h5 --t-end 1 --frame-dt 5 --progress none -o crystal_one.h5 || bad "crystal run failed"
+same crystal.h5 crystal_one.h5 && ok || bad "the checkpointed 2-thread run differs from the 1-thread run"
+
 # SIGINT: frames so far and a checkpoint, exit 1; resuming finishes the run.
 "$bin/jetgen" --diameter 6 --length 200 --fill 0.9 --seed 1 -o long.h5
 "$D" --jet long.h5 --wall wall.h5 --t-end 400 --checkpoint int.ck.h5 --progress none -o int.h5 2>int.err &

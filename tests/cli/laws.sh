@@ -8,21 +8,6 @@
 # usage: laws.sh BIN_DIR WORK_DIR PYTHON
 src=$(cd "$(dirname "$0")/../.." && pwd)
 source "$(dirname "$0")/common.sh"
-# same A B: every dataset of A and B equal, bit for bit
-same() {
-  "$py" - "$@" <<'PY'
-import sys, h5py, numpy as np
-def data(path):
-    out = {}
-    with h5py.File(path) as f:
-        f.visititems(lambda n, o: out.__setitem__(n, o[()]) if isinstance(o, h5py.Dataset) and not n.startswith("parameters") else None)
-    return out
-a, b = data(sys.argv[1]), data(sys.argv[2])
-assert a.keys() == b.keys(), a.keys() ^ b.keys()
-for k in a:
-    assert np.array_equal(a[k], b[k]), f"{k} differs"
-PY
-}
 # attrs FILE: /parameters/demrun as KEY=VALUE lines
 attrs() {
   "$py" -c 'import sys, h5py
