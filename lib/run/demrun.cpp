@@ -246,10 +246,97 @@ void read_fresh(const RunOptions& opt, Inputs& in) {
                        opt.jet, opt.wall);
 }
 
+// The output's first contents: a resumed run's frames and records so far (copied from its
+// checkpoint, whose state it restores into sim), or a fresh run's scene and first frame; then
+// the writer that goes on from there.
+std::unique_ptr<TrajectoryWriter> start_output(const RunOptions& opt, Inputs& in, Simulation& sim, io::OutputFile& out) {
+  const Setup& set = in.set;
+  auto& [ck_in, jet_in, wall_in] = in.files;
+  if (!opt.resume.empty()) {
+    for (const char* g : {"particles", "observables", "scattered", "connectivity"})
+      if (ck_in->has(g)) h5::copy(ck_in->root(), g, out.root(), g);
+    out.copy_parameters_from(*ck_in);
+    // Restore the state exactly as checkpointed.
+    System& s = restore_checkpoint(sim, *ck_in, in.ck_state, opt.resume);
+    Parameters p = setup_parameters(set);
+    p.set("resumed_from", opt.resume);
+    p.set("resumed_at_step", static_cast<std::int64_t>(s.step));
+    out.write_parameters(p);
+    return std::make_unique<TrajectoryWriter>(out, s, set.virial, set.virial_wall, set.float32, true);
+  }
+  out.copy_parameters_from(*jet_in);
+  if (wall_in) out.copy_parameters_from(*wall_in);
+  out.write_parameters(setup_parameters(set));
+  auto writer = std::make_unique<TrajectoryWriter>(out, sim.system(), set.virial, set.virial_wall, set.float32, false);
+  if (wall_in) {
+    // Once the writer has made /particles/wall, which the links' particles_group names.
+    scene::write_wall_links(out, *in.wall);
+    const auto& anchor = sim.system().wall.anchor;
+    h5::write_dataset(out.root(), "particles/wall/anchor", anchor.data(), {static_cast<h5::Size>(anchor.cols()), 3});
+  }
+  writer->frame(sim);
+  return writer;
+}
+
+// The closing summary line: list builds, steps on one thread, and the dormant crystal's share.
+std::string summary(const Simulation& sim, const Setup& set, const RunOptions& opt, double grain_steps, double awake_steps) {
+  std::string how = fmt::format("{} pair-list builds", sim.list_builds());
+  if (sim.unshared_steps() > 0)
+    how += fmt::format("; {} of the steps on one thread (under {} listed pairs per thread)", sim.unshared_steps(),
+                       Simulation::kMinPairsPerThread);
+  if (const auto& tc = sim.team_choice(); tc.adaptive() && opt.threads != 1 && tc.steps_alone() > 0)
+    how += fmt::format("; {} steps on one thread, which ran them faster than the team (--thread-policy adaptive, "
+                       "{} changes)", tc.steps_alone(), tc.changes());
+  if (set.params.wake_tol > 0 && grain_steps > 0)
+    how = fmt::format("dormant crystal (--wake-tol {:g}): {:.1f}% of the grain-steps in flight computed, {} wakes "
+                      "(largest overlap of a woken grain {:.2g} d; the crystal moved back {:.2g} d in all to undo such overlaps); {}",
+                      set.params.wake_tol, 100 * awake_steps / grain_steps, sim.wakes(), sim.max_wake_overlap(),
+                      sim.wake_shift(), how);
+  return how;
+}
+
+// The run's checkpoints. One that cannot be written (a full disk, a folder gone) must not cost
+// the run: it goes on, its trajectory is kept, and the run fails at the end naming the
+// checkpoint (failure()).
+class Checkpoints {
+ public:
+  Checkpoints(const std::string& path, const io::OutputFile& out, const Simulation& sim, const io::Provenance& prov)
+      : path_(path), out_(out), sim_(sim), prov_(prov) {}
+  void write() {
+    try {
+      write_checkpoint_apart(path_, out_, sim_, prov_);
+      current_ = true;
+      time_ = sim_.time();
+    } catch (const std::exception& e) {
+      if (error_.empty())
+        std::fprintf(stderr, "%s: warning: %s; the run goes on (the trajectory is kept)\n", prov_.tool.c_str(), e.what());
+      error_ = e.what();
+      current_ = false;
+    }
+  }
+  // The last failure's reason (empty: none failed).
+  [[nodiscard]] const std::string& error() const { return error_; }
+  // What the failures leave, for the closing error (empty: none failed).
+  [[nodiscard]] std::string failure() const {
+    if (error_.empty()) return {};
+    if (current_) return fmt::format("a checkpoint failed ({}), a later one succeeded", error_);
+    if (time_) return fmt::format("the checkpoint failed ({}); {} holds the state at t = {:.6g}", error_, path_, *time_);
+    return fmt::format("the checkpoint failed ({}); none was written", error_);
+  }
+
+ private:
+  const std::string& path_;
+  const io::OutputFile& out_;
+  const Simulation& sim_;
+  const io::Provenance& prov_;
+  std::string error_;
+  bool current_ = true;        // the checkpoint on disk holds the last state written
+  std::optional<double> time_;  // of the last checkpoint written
+};
+
 }  // namespace
 
 void run_demrun(const RunOptions& opt, const io::Provenance& prov) {
-  namespace fs = std::filesystem;
   const bool resuming = !opt.resume.empty();
   if (!resuming && opt.jet.empty()) throw UsageError("give the jet: --jet FILE (or --resume CHECKPOINT)");
   if (opt.checkpoint_dt && opt.checkpoint.empty()) throw UsageError("--checkpoint-dt needs --checkpoint FILE");
@@ -258,7 +345,7 @@ void run_demrun(const RunOptions& opt, const io::Provenance& prov) {
   const Progress::Mode pmode = Progress::parse(opt.progress);
   set_threads(opt.threads);
   // More threads than cores: a thread waiting for another's part of a step spins on its core
-  // before it yields (Engine::await), holding it from the thread it waits for, so such a run is
+  // before it yields (dem/range_flags.hpp), holding it from the thread it waits for, so such a run is
   // slower, not faster (docs/PERFORMANCE.md, "The thread split").
   if (const int cores = gj::cores(); opt.threads > cores)
     std::fprintf(stderr,
@@ -272,8 +359,6 @@ void run_demrun(const RunOptions& opt, const io::Provenance& prov) {
   else
     read_fresh(opt, in);
   Setup& set = in.set;
-  auto& [ck_in, jet_in, wall_in] = in.files;
-  const Parameters& ck_state = in.ck_state;
   ParticleSet& grains = in.grains;
   std::optional<Wall>& wall = in.wall;
   check_setup(set, wall.has_value(), resuming ? opt.resume + ": /parameters/demrun" : std::string("the options"));
@@ -289,54 +374,11 @@ void run_demrun(const RunOptions& opt, const io::Provenance& prov) {
   Simulation sim(set.params, grains, wall, set.zone, set.overlap_limit);
   sim.set_team_choice(TeamChoice(opt.thread_policy == "adaptive"));
   io::OutputFile out(opt.output, prov);
-  std::unique_ptr<TrajectoryWriter> writer;
-  if (resuming) {
-    for (const char* g : {"particles", "observables", "scattered", "connectivity"})
-      if (ck_in->has(g)) h5::copy(ck_in->root(), g, out.root(), g);
-    out.copy_parameters_from(*ck_in);
-    // Restore the state exactly as checkpointed.
-    System& s = restore_checkpoint(sim, *ck_in, ck_state, opt.resume);
-    Parameters p = setup_parameters(set);
-    p.set("resumed_from", opt.resume);
-    p.set("resumed_at_step", static_cast<std::int64_t>(s.step));
-    out.write_parameters(p);
-    writer = std::make_unique<TrajectoryWriter>(out, s, set.virial, set.virial_wall, set.float32, true);
-  } else {
-    out.copy_parameters_from(*jet_in);
-    if (wall_in) {
-      out.copy_parameters_from(*wall_in);
-    }
-    out.write_parameters(setup_parameters(set));
-    writer = std::make_unique<TrajectoryWriter>(out, sim.system(), set.virial, set.virial_wall, set.float32, false);
-    if (wall_in) {
-      // Once the writer has made /particles/wall, which the links' particles_group names.
-      scene::write_wall_links(out, *wall);
-      const auto& anchor = sim.system().wall.anchor;
-      h5::write_dataset(out.root(), "particles/wall/anchor", anchor.data(), {static_cast<h5::Size>(anchor.cols()), 3});
-    }
-    writer->frame(sim);
-  }
+  std::unique_ptr<TrajectoryWriter> writer = start_output(opt, in, sim, out);
 
   const double dt = set.params.dt;
   const auto total_steps = static_cast<std::int64_t>(std::ceil(set.t_end / dt - 0.5));
-  // A checkpoint that cannot be written (a full disk, a folder gone) must not cost the run: it
-  // goes on, its trajectory is kept, and the run fails at the end naming the checkpoint.
-  std::string ck_error;
-  bool ck_current = true;  // the checkpoint on disk holds the last state written
-  std::optional<double> ck_time;  // of the last checkpoint written
-  auto checkpoint = [&] {
-    try {
-      write_checkpoint_apart(opt.checkpoint, out, sim, prov);
-      ck_current = true;
-      ck_time = sim.time();
-    } catch (const std::exception& e) {
-      if (ck_error.empty())
-        std::fprintf(stderr, "%s: warning: %s; the run goes on (the trajectory is kept)\n", prov.tool.c_str(),
-                     e.what());
-      ck_error = e.what();
-      ck_current = false;
-    }
-  };
+  Checkpoints checkpoints(opt.checkpoint, out, sim, prov);
   const std::int64_t ck_every = opt.checkpoint_dt ? std::max<std::int64_t>(1, std::llround(*opt.checkpoint_dt / dt)) : 0;
   Progress progress(pmode, prov.tool, total_steps, sim.steps());
   SignalGuard signals;
@@ -351,7 +393,7 @@ void run_demrun(const RunOptions& opt, const io::Provenance& prov) {
       if (step % set.frame_every == 0) writer->frame(sim);
       if (ck_every && step % ck_every == 0) {
         writer->drain();
-        checkpoint();
+        checkpoints.write();
       }
       progress.update(step, sim.time(), sim.in_flight(), sim.in_flight());
       awake_steps += static_cast<double>(sim.in_flight() - sim.dormant_count());
@@ -369,36 +411,19 @@ void run_demrun(const RunOptions& opt, const io::Provenance& prov) {
   // The checkpoint holds the frames on the frame grid only, so that a resumed run writes the
   // same frames as one that never stopped; the output also gets the final state as a frame.
   writer->drain();
-  if (!opt.checkpoint.empty() && !guard) checkpoint();
+  if (!opt.checkpoint.empty() && !guard) checkpoints.write();
   if (s.step % set.frame_every != 0) writer->frame(sim);
   writer->drain();
   h5::write_attr(out.root(), "finished", static_cast<std::int64_t>(finished));
   h5::write_attr(out.root(), "stop_reason", finished ? std::string(sim.in_flight() ? "t_end" : "no grain in flight") : stop);
-  if (!ck_error.empty()) h5::write_attr(out.root(), "checkpoint_error", ck_error);
+  if (!checkpoints.error().empty()) h5::write_attr(out.root(), "checkpoint_error", checkpoints.error());
   writer.reset();
   out.commit();
   progress.finish(s.step, s.time, sim.in_flight(), finished ? "done" : "stopped");
-  if (pmode != Progress::Mode::none) {
-    std::string how = fmt::format("{} pair-list builds", sim.list_builds());
-    if (sim.unshared_steps() > 0)
-      how += fmt::format("; {} of the steps on one thread (under {} listed pairs per thread)", sim.unshared_steps(),
-                         Simulation::kMinPairsPerThread);
-    if (const auto& tc = sim.team_choice(); tc.adaptive() && opt.threads != 1 && tc.steps_alone() > 0)
-      how += fmt::format("; {} steps on one thread, which ran them faster than the team (--thread-policy adaptive, "
-                         "{} changes)", tc.steps_alone(), tc.changes());
-    if (set.params.wake_tol > 0 && progress.grain_steps() > 0)
-      how = fmt::format("dormant crystal (--wake-tol {:g}): {:.1f}% of the grain-steps in flight computed, {} wakes "
-                        "(largest overlap of a woken grain {:.2g} d; the crystal moved back {:.2g} d in all to undo such overlaps); {}",
-                        set.params.wake_tol, 100 * awake_steps / progress.grain_steps(), sim.wakes(),
-                        sim.max_wake_overlap(), sim.wake_shift(), how);
-    std::fprintf(stderr, "%s: %s\n", prov.tool.c_str(), how.c_str());
-  }
-  const std::string ck_failed =
-      ck_error.empty() ? std::string()
-      : ck_current     ? fmt::format("a checkpoint failed ({}), a later one succeeded", ck_error)
-      : ck_time        ? fmt::format("the checkpoint failed ({}); {} holds the state at t = {:.6g}", ck_error,
-                                     opt.checkpoint, *ck_time)
-                       : fmt::format("the checkpoint failed ({}); none was written", ck_error);
+  if (pmode != Progress::Mode::none)
+    std::fprintf(stderr, "%s: %s\n", prov.tool.c_str(),
+                 summary(sim, set, opt, progress.grain_steps(), awake_steps).c_str());
+  const std::string ck_failed = checkpoints.failure();
   if (!finished) {
     std::string where = fmt::format("frames so far in {}", opt.output);
     if (!ck_failed.empty())
