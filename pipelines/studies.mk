@@ -225,7 +225,7 @@ $(P)/report.md: $(ALL_OUT) $(P)/settings.txt $(REPORT_TOOLS) pipelines/studies_r
 WORKERS ?=
 COST = $(PYTHON) pipelines/studies_cost.py --profile $(PROFILE) --dir $(P) --make-pid $$PPID $(if $(WORKERS),--workers $(WORKERS)) \
   --rate-frictional $(COST_RATE_FRICTIONAL) --rate-frictionless $(COST_RATE_FRICTIONLESS) --e $(RHEO_E) $(if $(FLOAT32),--float32) \
-  --bin $(BIN) --law '$(DEMRUN_FLAGS)'
+  --bin $(BIN) --law='$(DEMRUN_FLAGS)'
 ifneq ($(DRY_CHANGED),)
 $(info make -n: the parameters of $(words $(DRY_CHANGED)) points are new or changed (point.cfg): their files would be remade)
 endif

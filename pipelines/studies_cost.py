@@ -49,7 +49,9 @@ def demrun_dt(bin_dir, law, e):
     import subprocess
     import tempfile
     import h5py
-    flags = shlex.split(law)
+    flags = []  # (--opt=value as --opt value, so that the law's and --e's tests see it)
+    for f in shlex.split(law):
+        flags += f.split("=", 1) if f.startswith("--") and "=" in f else [f]
     hooke = "--normal" not in flags or flags[flags.index("--normal") + 1:][:1] == ["hooke"]
     if hooke and "--e" not in flags and "--eta-n" not in flags:  # (--e is Hooke's own)
         flags += ["--e", repr(e)]

@@ -33,6 +33,8 @@ hooke=$(steps) halved=$(steps DEMRUN_FLAGS="--dt $half") hertz=$(steps DEMRUN_FL
 "$py" -c 'import sys; a, b = map(float, sys.argv[1:]); assert abs(b / a - 2) < 0.01' "$hooke" "$halved" 2>/dev/null && ok \
   || bad "DEMRUN_FLAGS='--dt $half': grain-steps '$halved', not twice Hooke's default '$hooke'"
 [ -n "$hertz" ] && [ "$hertz" != "$hooke" ] && ok || bad "DEMRUN_FLAGS='--normal hertz': grain-steps '$hertz', Hooke's '$hooke'"
+hertz_eq=$(steps DEMRUN_FLAGS='--normal=hertz')  # (the same option in CLI11's other spelling)
+[ -n "$hertz_eq" ] && [ "$hertz_eq" = "$hertz" ] && ok || bad "DEMRUN_FLAGS='--normal=hertz': grain-steps '$hertz_eq', not '$hertz'"
 make -C "$src" -f Makefile.runs --no-print-directory RUNS="$work/r" BIN="$work/nobin" PYTHON="$py" STUDY_BUILD= \
   PROFILE=quick DEMRUN_FLAGS='--normal hertz' -n v2 >t.txt 2>&1
 grep -q "^studies_cost: note: no tools in $work/nobin yet: the time step is Hooke's" t.txt && grep -q "^  total:" t.txt \
