@@ -279,12 +279,12 @@ std::unique_ptr<TrajectoryWriter> start_output(const RunOptions& opt, Inputs& in
 }
 
 // The closing summary line: list builds, steps on one thread, and the dormant crystal's share.
-std::string summary(const Simulation& sim, const Setup& set, const RunOptions& opt, double grain_steps, double awake_steps) {
+std::string summary(const Simulation& sim, const Setup& set, double grain_steps, double awake_steps) {
   std::string how = fmt::format("{} pair-list builds", sim.list_builds());
   if (sim.unshared_steps() > 0)
     how += fmt::format("; {} of the steps on one thread (under {} listed pairs per thread)", sim.unshared_steps(),
                        Simulation::kMinPairsPerThread);
-  if (const auto& tc = sim.team_choice(); tc.adaptive() && opt.threads != 1 && tc.steps_alone() > 0)
+  if (const auto& tc = sim.team_choice(); tc.steps_alone() > 0)
     how += fmt::format("; {} steps on one thread, which ran them faster than the team (--thread-policy adaptive, "
                        "{} changes)", tc.steps_alone(), tc.changes());
   if (set.params.wake_tol > 0 && grain_steps > 0)
@@ -422,7 +422,7 @@ void run_demrun(const RunOptions& opt, const io::Provenance& prov) {
   progress.finish(s.step, s.time, sim.in_flight(), finished ? "done" : "stopped");
   if (pmode != Progress::Mode::none)
     std::fprintf(stderr, "%s: %s\n", prov.tool.c_str(),
-                 summary(sim, set, opt, progress.grain_steps(), awake_steps).c_str());
+                 summary(sim, set, progress.grain_steps(), awake_steps).c_str());
   const std::string ck_failed = checkpoints.failure();
   if (!finished) {
     std::string where = fmt::format("frames so far in {}", opt.output);
