@@ -8,8 +8,10 @@
 # Prints, for both: grains, wall time, grain-steps per second (grains in flight summed over
 # steps, from /scattered), peak memory (max RSS) in all and per grain, and the million's cost per
 # grain-step against the standard scene's, with the targets (memory at most 1.5 KiB per grain,
-# cost within 25 %).
-# Not part of ctest (about an hour of one core). Environment: BIN (build/bin), THREADS (1),
+# cost within 25 %); then each scene's work per step (demrun's closing line: awake grains,
+# listed pairs, pairs in contact) and the wall time per step over each, which tells a scene that
+# does more work per grain from one that does the same work more slowly.
+# Not part of ctest (the million takes about 1.5 h on two cores of a 2-core EPYC). Environment: BIN (build/bin), THREADS (1),
 # T_END (500), FRAME_DT (50), WORK (scratch folder: jet and wall files there are reused; each
 # run's log stays there), STANDARD (1: also run the standard scene; 0 skips it), D_JET, LENGTH,
 # D_TAR (50, 400, 110: a smaller jet for a trial of the script).
@@ -46,7 +48,7 @@ gs = float(np.sum(np.minimum(np.ceil(t / p["dt"] - 1e-9), steps)) + (n - len(t))
 print(f"{name:<10} {n:>10,d} {steps:>8d} {wall:>9.1f} {gs / wall:>13.4g} {mem / 1024:>10.1f} {mem / n:>10.3f}"
       f"  {len(t) / n:>8.4f}")
 with open(f"{name}-rate.txt", "w") as out:
-    out.write(f"{gs / wall} {mem / n}\n")
+    out.write(f"{gs / wall} {mem / n} {wall / steps}\n")
 PY
 }
 echo "million: $THREADS thread(s), $(nproc) cores, $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | xargs), $(date -u +%F)"
@@ -57,7 +59,19 @@ if [ "$STANDARD" = 1 ]; then
 fi
 scene million "$D_JET" "$LENGTH" "$D_TAR"
 run million "$T_END"
-read -r r_m kib_m < million-rate.txt
+# What a step computed (demrun's "work per step" line) and the wall time per unit of that work.
+echo "work per step, and the wall time per step over it:"
+for name in standard million; do
+  [ -e "$name-rate.txt" ] || continue
+  $PY - "$name" "$(cut -d' ' -f3 "$name-rate.txt")" "$(grep -o "work per step: .*" "$name-log.txt")" <<'PY'
+import re, sys
+name, per_step, line = sys.argv[1], float(sys.argv[2]), sys.argv[3]
+g, l, c = map(float, re.search(r"(\d+) awake grains, (\d+) listed pairs, (\d+) pairs in contact", line).groups())
+print(f"{name:<10} {g:>9.0f} awake grains {l:>10.0f} listed pairs {c:>9.0f} in contact ({c / g:.2f} per grain);"
+      f" ns per awake grain {1e9 * per_step / g:.1f}, per listed pair {1e9 * per_step / l:.1f}, per contact {1e9 * per_step / c:.1f}")
+PY
+done
+read -r r_m kib_m _ < million-rate.txt
 $PY - "$r_m" "$kib_m" "$([ -e standard-rate.txt ] && cut -d' ' -f1 standard-rate.txt || echo 0)" <<'PY'
 import sys
 r_m, kib, r_s = map(float, sys.argv[1:])

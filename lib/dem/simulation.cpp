@@ -76,15 +76,18 @@ void Simulation::carry_contacts(const std::vector<std::int32_t>& map) {
   Eigen::Matrix3Xd force(3, n), torque(3, spin ? n : 0);
   const char* was = s_.touching.data();
   const double* old_history = s_.history.data();
-#pragma omp parallel for schedule(static)
+  std::int64_t carried = 0;
+#pragma omp parallel for schedule(static) reduction(+ : carried)
   for (std::int64_t k = 0; k < n; ++k) {
     const std::int32_t o = map[k];
     if (o < 0 || !was[o]) continue;
     touching[k] = 1;
+    ++carried;
     std::copy_n(old_history + static_cast<std::int64_t>(o) * h, h, history.data() + k * h);
     force.col(k) = s_.pair_force.col(o);
     if (spin) torque.col(k) = s_.pair_torque.col(o);
   }
+  contacts_at_builds_ += carried;
   s_.touching = std::move(touching);
   s_.history = std::move(history);
   s_.pair_force = std::move(force);

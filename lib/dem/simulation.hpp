@@ -75,6 +75,10 @@ class Simulation {
   [[nodiscard]] double wall_kinetic_energy() const;
   [[nodiscard]] Eigen::Vector3d grain_momentum() const;
   [[nodiscard]] std::int64_t list_builds() const { return builds_; }
+  // The pairs in the current list, and the pairs in contact summed over this process's builds
+  // (each build's count: those a build carries into its new list).
+  [[nodiscard]] std::size_t listed_pairs() const { return s_.list.size(); }
+  [[nodiscard]] std::int64_t contacts_at_builds() const { return contacts_at_builds_; }
   // Steps whose integration ran inside the force pass (several threads, AB2: step()).
   [[nodiscard]] std::int64_t fused_steps() const { return fused_steps_; }
   // Steps that ran on one thread of several because their pair list was short (step()).
@@ -136,6 +140,7 @@ class Simulation {
   DormantCrystal dormant_;
   Runs runs_;  // AB2's runs of consecutive awake particles
   std::int64_t builds_ = 0;
+  std::int64_t contacts_at_builds_ = 0;
   // The current list will still hold after the next step's integration (the last step predicted
   // it): that step may integrate inside the force pass (step()).
   bool list_holds_ = false;

@@ -5,6 +5,7 @@
 #include <csignal>
 #include <cstdio>
 #include <filesystem>
+#include <malloc.h>
 #include <memory>
 #include <unordered_map>
 
@@ -278,8 +279,24 @@ std::unique_ptr<TrajectoryWriter> start_output(const RunOptions& opt, Inputs& in
   return writer;
 }
 
-// The closing summary line: list builds, steps on one thread, and the dormant crystal's share.
-std::string summary(const Simulation& sim, const Setup& set, double grain_steps, double awake_steps) {
+// What the steps of this process computed, on average per step (what their cost scales with,
+// docs/PERFORMANCE.md): the awake grains, the listed pairs, and the pairs in contact (counted at
+// the list builds).
+struct Work {
+  std::int64_t builds_before, contacts_before;
+  std::int64_t steps = 0;
+  double listed_pairs = 0;  // summed over the steps
+  [[nodiscard]] std::string clause(const Simulation& sim, double awake_steps) const {
+    const auto builds = sim.list_builds() - builds_before;
+    const double per_build = builds > 0 ? static_cast<double>(sim.contacts_at_builds() - contacts_before) / builds : 0;
+    return fmt::format("work per step: {:.0f} awake grains, {:.0f} listed pairs, {:.0f} pairs in contact (mean of "
+                       "{} builds)", awake_steps / steps, listed_pairs / steps, per_build, builds);
+  }
+};
+
+// The closing summary line: list builds, steps on one thread, the dormant crystal's share and the
+// work per step.
+std::string summary(const Simulation& sim, const Setup& set, double grain_steps, double awake_steps, const Work& work) {
   std::string how = fmt::format("{} pair-list builds", sim.list_builds());
   if (sim.unshared_steps() > 0)
     how += fmt::format("; {} of the steps on one thread (under {} listed pairs per thread)", sim.unshared_steps(),
@@ -292,6 +309,7 @@ std::string summary(const Simulation& sim, const Setup& set, double grain_steps,
                       "(largest overlap of a woken grain {:.2g} d; the crystal moved back {:.2g} d in all to undo such overlaps); {}",
                       set.params.wake_tol, 100 * awake_steps / grain_steps, sim.wakes(), sim.max_wake_overlap(),
                       sim.wake_shift(), how);
+  if (work.steps > 0) how += "; " + work.clause(sim, awake_steps);
   return how;
 }
 
@@ -334,9 +352,20 @@ class Checkpoints {
   std::optional<double> time_;  // of the last checkpoint written
 };
 
+// Every pair-list build makes the list's arrays anew (partners, springs, forces, flags: tens of
+// MB each for a million grains). By default glibc maps each such array afresh and the kernel
+// zeroes its pages, which took 15 % of a million-grain jet's time (docs/PERFORMANCE.md, "A
+// million grains"); kept in the heap instead, the memory one build frees serves the next.
+void keep_freed_memory() {
+  constexpr int kMax = 1 << 30;  // bytes: an array this large is still mapped on its own
+  mallopt(M_MMAP_THRESHOLD, kMax);
+  mallopt(M_TRIM_THRESHOLD, kMax);
+}
+
 }  // namespace
 
 void run_demrun(const RunOptions& opt, const io::Provenance& prov) {
+  keep_freed_memory();
   const bool resuming = !opt.resume.empty();
   if (!resuming && opt.jet.empty()) throw UsageError("give the jet: --jet FILE (or --resume CHECKPOINT)");
   if (opt.checkpoint_dt && opt.checkpoint.empty()) throw UsageError("--checkpoint-dt needs --checkpoint FILE");
@@ -384,6 +413,7 @@ void run_demrun(const RunOptions& opt, const io::Provenance& prov) {
   SignalGuard signals;
   std::string stop;
   double awake_steps = 0;  // grains in flight and awake, summed over the steps (Progress sums all)
+  Work work{sim.list_builds(), sim.contacts_at_builds()};
   try {
     // (the clock from steps() and time(): system() would bring the dormant grains up to date)
     while (sim.steps() < total_steps && sim.in_flight() > 0) {
@@ -397,6 +427,8 @@ void run_demrun(const RunOptions& opt, const io::Provenance& prov) {
       }
       progress.update(step, sim.time(), sim.in_flight(), sim.in_flight());
       awake_steps += static_cast<double>(sim.in_flight() - sim.dormant_count());
+      ++work.steps;
+      work.listed_pairs += static_cast<double>(sim.listed_pairs());
       if (const int sig = g_signal.load()) {
         stop = fmt::format("interrupted by {} at step {} (t = {:.6g})", sig == SIGINT ? "SIGINT" : "SIGTERM", step, sim.time());
         break;
@@ -422,7 +454,7 @@ void run_demrun(const RunOptions& opt, const io::Provenance& prov) {
   progress.finish(s.step, s.time, sim.in_flight(), finished ? "done" : "stopped");
   if (pmode != Progress::Mode::none)
     std::fprintf(stderr, "%s: %s\n", prov.tool.c_str(),
-                 summary(sim, set, progress.grain_steps(), awake_steps).c_str());
+                 summary(sim, set, progress.grain_steps(), awake_steps, work).c_str());
   const std::string ck_failed = checkpoints.failure();
   if (!finished) {
     std::string where = fmt::format("frames so far in {}", opt.output);

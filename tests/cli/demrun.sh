@@ -181,4 +181,14 @@ PY
   && tail -1 plog.err | grep -q "^demrun: .*pair-list builds" && [ ! -s pnone.err ] \
   && "$D" --help | tr -s ' \n' ' ' | grep -q "none (nothing but notes, warnings and errors); all but none end with a one-line summary" \
   && ok || { bad "--progress log/none and its --help disagree"; cat plog.err pnone.err; }
+# The summary's work per step: with no dormant crystal every grain is awake (none has left by
+# t = 2), and the pairs in contact are some of the listed pairs.
+"$D" --jet jet.h5 --wall wall.h5 --t-end 2 --wake-tol 0 --progress log -o pwork.h5 2>pwork.err \
+  && "$py" - "$(tail -1 pwork.err)" <<'PY' && ok || { bad "the summary's work per step"; tail -1 pwork.err; }
+import re, sys, h5py
+g, l, c = map(int, re.search(r"work per step: (\d+) awake grains, (\d+) listed pairs, (\d+) pairs in contact",
+                             sys.argv[1]).groups())
+n = h5py.File("pwork.h5")["particles/grains/position/value"].shape[1]
+assert g == n and 0 < c < l, (g, n, l, c)
+PY
 summary "demrun cli"
