@@ -354,8 +354,8 @@ class Checkpoints {
 
 // Every pair-list build makes the list's arrays anew (partners, springs, forces, flags: tens of
 // MB each for a million grains). By default glibc maps each such array afresh and the kernel
-// zeroes its pages, which took 15 % of a million-grain jet's time (docs/PERFORMANCE.md, "A
-// million grains"); kept in the heap instead, the memory one build frees serves the next.
+// zeroes its pages, which took 13 % of a million-grain jet's CPU time (docs/PERFORMANCE.md, "The
+// pair list"); kept in the heap instead, the memory one build frees serves the next.
 void keep_freed_memory() {
   constexpr int kMax = 1 << 30;  // bytes: an array this large is still mapped on its own
   mallopt(M_MMAP_THRESHOLD, kMax);
