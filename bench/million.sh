@@ -2,8 +2,9 @@
 # Benchmark: a jet of a million grains through the whole impact, against the standard scene.
 # The jet is the standard scene's scaled up at the same X = D_tar / D_jet = 2.2: D_jet = 50 d,
 # L = 400 d, fill 0.9, jet seed 11 (1,002,754 grains), D_tar = 110 d, mu = 0.2, e = 0.75, dt =
-# 0.002, run to T_END (500: the jet's tail has then long left the zone, so the run ends when no
-# grain is in flight), a frame every FRAME_DT in single precision. The standard scene (D_jet = 10 d,
+# 0.002, run to T_END (500: the jet's tail reaches the target at t = 400, so by 500 the whole jet
+# has hit it; what is still in flight then is the slow layer on the target, 8 % of the grains,
+# which drains for long after), a frame every FRAME_DT in single precision. The standard scene (D_jet = 10 d,
 # L = 200 d, D_tar = 22 d, to t = 250) runs the same way, with the same threads, just before.
 # Prints, for both: grains, wall time, grain-steps per second (grains in flight summed over
 # steps, from /scattered), peak memory (max RSS) in all and per grain, and the million's cost per

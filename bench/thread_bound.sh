@@ -1,0 +1,49 @@
+#!/usr/bin/env bash
+# Benchmark: what two threads make of both cores, on the standard scene or a bigger jet.
+# Each of REPEAT rounds runs the same demrun job three times, one after the other: on one thread
+# pinned to core 0 (t0), on one thread pinned to core 1 (t1), and on two threads (t2). Both cores
+# together could at best take 1 / (1/t0 + 1/t1) (the work shared in proportion to the cores'
+# speeds, nothing lost to sharing it: docs/PERFORMANCE.md, "Why ratios, not times"), so the
+# round's efficiency is that bound over t2. Prints each round and the median efficiency.
+# The scene: a jet D_JET wide and LENGTH long (fill 0.9, seed 11) on a target D_TAR wide, dt 0.002,
+# to T_END, mu 0.2, no frames but the last. The defaults are the standard scene (10, 200, 22, 250);
+# D_JET=32 LENGTH=200 D_TAR=70 T_END=60 is a jet of 204,899 grains at the same X = 2.2.
+# Not part of ctest. Environment: BIN (build/bin), REPEAT (3), WORK (scratch; its jet and wall
+# files are reused), DEMRUN_FLAGS (more options for all three runs).
+set -euo pipefail
+die() { echo "thread_bound: $*" >&2; exit 1; }
+BIN=$(cd "${BIN:-build/bin}" 2>/dev/null && pwd) || die "no ${BIN:-build/bin} (build the tools, or set BIN)"
+REPEAT=${REPEAT:-3}; D_JET=${D_JET:-10}; LENGTH=${LENGTH:-200}; D_TAR=${D_TAR:-22}; T_END=${T_END:-250}
+[ "$(nproc)" -ge 2 ] || die "needs 2 cores (nproc: $(nproc))"
+command -v taskset >/dev/null || die "needs taskset (apt-get install util-linux)"
+command -v /usr/bin/time >/dev/null || die "needs /usr/bin/time (apt-get install time)"
+WORK=${WORK:-$(mktemp -d)}; WORK=$(mkdir -p "$WORK" && cd "$WORK" && pwd)
+cd "$WORK"
+jet=jet-$D_JET-$LENGTH.h5 wall=wall-$D_TAR.h5
+[ -e "$jet" ] || "$BIN/jetgen" --diameter "$D_JET" --length "$LENGTH" --fill 0.9 --seed 11 -o "$jet" >/dev/null
+[ -e "$wall" ] || "$BIN/wallgen" --diameter "$D_TAR" -o "$wall" >/dev/null
+# shellcheck disable=SC2206
+extra=(${DEMRUN_FLAGS:-})
+run() {  # THREADS [taskset -c CORE]: prints the wall time
+  local threads=$1; shift
+  /usr/bin/time -f %e -o time.txt "$@" "$BIN/demrun" --jet "$jet" --wall "$wall" --dt 0.002 --t-end "$T_END" \
+    --threads "$threads" --frame-dt "$T_END" --float32 --progress none "${extra[@]}" -o traj.h5 2>err.txt \
+    || die "demrun failed: $(tail -1 err.txt)"
+  tail -1 time.txt
+}
+grains=$(/usr/bin/python3 -c "import h5py; print(h5py.File('$jet')['parameters/jetgen'].attrs['count'])")
+echo "thread_bound: $grains grains (D_jet $D_JET, L $LENGTH, D_tar $D_TAR) to t = $T_END, $(nproc) cores," \
+  "$(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | xargs), $(date -u +%F)"
+printf "%-6s %10s %10s %10s %12s %11s %11s\n" round core0_s core1_s 2thr_s bound_s speedup efficiency
+effs=()
+for r in $(seq "$REPEAT"); do
+  t0=$(run 1 taskset -c 0); t1=$(run 1 taskset -c 1); t2=$(run 2)
+  line=$(/usr/bin/python3 -c "
+t0, t1, t2 = $t0, $t1, $t2
+b = 1 / (1 / t0 + 1 / t1)
+print(f'{b:12.2f} {min(t0, t1) / t2:10.2f}x {b / t2:11.3f}')")
+  printf "%-6s %10s %10s %10s %s\n" "$r" "$t0" "$t1" "$t2" "$line"
+  effs+=("$(awk '{print $3}' <<<"$line")")
+done
+printf "%s\n" "${effs[@]}" | sort -g | awk '{a[NR]=$1} END {m = a[int((NR+1)/2)];
+  printf "two threads ran at %.0f %% of both cores'"'"' capacity (median of %d rounds)\n", 100 * m, NR}'
