@@ -279,14 +279,19 @@ std::unique_ptr<TrajectoryWriter> start_output(const RunOptions& opt, Inputs& in
   return writer;
 }
 
-// What the steps of this process computed, on average per step (what their cost scales with,
-// docs/PERFORMANCE.md): the awake grains, the listed pairs, and the pairs in contact (counted at
-// the list builds).
+// What the steps of this process computed, summed over them: the awake grains in flight (the
+// dormant crystal's share) and the listed pairs; the pairs in contact are counted at the list
+// builds. clause() gives the means per step (what a step's cost follows, docs/PERFORMANCE.md).
 struct Work {
   std::int64_t builds_before, contacts_before;
   std::int64_t steps = 0;
-  double listed_pairs = 0;  // summed over the steps
-  [[nodiscard]] std::string clause(const Simulation& sim, double awake_steps) const {
+  double awake_steps = 0, listed_pairs = 0;
+  void add(const Simulation& sim) {
+    ++steps;
+    awake_steps += static_cast<double>(sim.in_flight() - sim.dormant_count());
+    listed_pairs += static_cast<double>(sim.listed_pairs());
+  }
+  [[nodiscard]] std::string clause(const Simulation& sim) const {
     const auto builds = sim.list_builds() - builds_before;
     const double per_build = builds > 0 ? static_cast<double>(sim.contacts_at_builds() - contacts_before) / builds : 0;
     return fmt::format("work per step: {:.0f} awake grains, {:.0f} listed pairs, {:.0f} pairs in contact (mean of "
@@ -296,7 +301,7 @@ struct Work {
 
 // The closing summary line: list builds, steps on one thread, the dormant crystal's share and the
 // work per step.
-std::string summary(const Simulation& sim, const Setup& set, double grain_steps, double awake_steps, const Work& work) {
+std::string summary(const Simulation& sim, const Setup& set, double grain_steps, const Work& work) {
   std::string how = fmt::format("{} pair-list builds", sim.list_builds());
   if (sim.unshared_steps() > 0)
     how += fmt::format("; {} of the steps on one thread (under {} listed pairs per thread)", sim.unshared_steps(),
@@ -307,9 +312,9 @@ std::string summary(const Simulation& sim, const Setup& set, double grain_steps,
   if (set.params.wake_tol > 0 && grain_steps > 0)
     how = fmt::format("dormant crystal (--wake-tol {:g}): {:.1f}% of the grain-steps in flight computed, {} wakes "
                       "(largest overlap of a woken grain {:.2g} d; the crystal moved back {:.2g} d in all to undo such overlaps); {}",
-                      set.params.wake_tol, 100 * awake_steps / grain_steps, sim.wakes(), sim.max_wake_overlap(),
+                      set.params.wake_tol, 100 * work.awake_steps / grain_steps, sim.wakes(), sim.max_wake_overlap(),
                       sim.wake_shift(), how);
-  if (work.steps > 0) how += "; " + work.clause(sim, awake_steps);
+  if (work.steps > 0) how += "; " + work.clause(sim);
   return how;
 }
 
@@ -412,8 +417,7 @@ void run_demrun(const RunOptions& opt, const io::Provenance& prov) {
   Progress progress(pmode, prov.tool, total_steps, sim.steps());
   SignalGuard signals;
   std::string stop;
-  double awake_steps = 0;  // grains in flight and awake, summed over the steps (Progress sums all)
-  Work work{sim.list_builds(), sim.contacts_at_builds()};
+  Work work{sim.list_builds(), sim.contacts_at_builds()};  // (Progress sums the grains in flight)
   try {
     // (the clock from steps() and time(): system() would bring the dormant grains up to date)
     while (sim.steps() < total_steps && sim.in_flight() > 0) {
@@ -426,9 +430,7 @@ void run_demrun(const RunOptions& opt, const io::Provenance& prov) {
         checkpoints.write();
       }
       progress.update(step, sim.time(), sim.in_flight(), sim.in_flight());
-      awake_steps += static_cast<double>(sim.in_flight() - sim.dormant_count());
-      ++work.steps;
-      work.listed_pairs += static_cast<double>(sim.listed_pairs());
+      work.add(sim);
       if (const int sig = g_signal.load()) {
         stop = fmt::format("interrupted by {} at step {} (t = {:.6g})", sig == SIGINT ? "SIGINT" : "SIGTERM", step, sim.time());
         break;
@@ -454,7 +456,7 @@ void run_demrun(const RunOptions& opt, const io::Provenance& prov) {
   progress.finish(s.step, s.time, sim.in_flight(), finished ? "done" : "stopped");
   if (pmode != Progress::Mode::none)
     std::fprintf(stderr, "%s: %s\n", prov.tool.c_str(),
-                 summary(sim, set, progress.grain_steps(), awake_steps, work).c_str());
+                 summary(sim, set, progress.grain_steps(), work).c_str());
   const std::string ck_failed = checkpoints.failure();
   if (!finished) {
     std::string where = fmt::format("frames so far in {}", opt.output);
