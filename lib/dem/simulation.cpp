@@ -50,6 +50,7 @@ Simulation::Simulation(const DemParams::Resolved& params, const ParticleSet& gra
 // --- The pair list -----------------------------------------------------------------------------
 
 void Simulation::rebuild_list() {
+  const auto started = std::chrono::steady_clock::now();
   s_.awake.clear();
   for (Eigen::Index i = 0; i < s_.n_grains; ++i)
     if (s_.active[i] && !s_.dormant[i]) s_.awake.push_back(static_cast<std::int32_t>(i));
@@ -65,6 +66,7 @@ void Simulation::rebuild_list() {
   ++s_.list_version;
   ++builds_;
   list_holds_ = false;
+  times_.builds += std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
 }
 
 void Simulation::carry_contacts(const std::vector<std::int32_t>& map) {
@@ -110,6 +112,16 @@ void Simulation::compute_forces() { engine_->compute(s_, p_.dt); }
 //  5. post_step: scattering, then any wake the front calls for;
 //  6. whether the next step may integrate inside the force pass; the guards.
 void Simulation::step() {
+  // Each part's wall time (StepTimes): a lap of the clock, less the builds timed within it.
+  using Clock = std::chrono::steady_clock;
+  auto mark = Clock::now();
+  double builds_at_mark = times_.builds;
+  auto lap = [&](double& part) {
+    const auto now = Clock::now();
+    part += std::chrono::duration<double>(now - mark).count() - (times_.builds - builds_at_mark);
+    mark = now;
+    builds_at_mark = times_.builds;
+  };
   const double dt = p_.dt;
   const bool euler = !s_.has_previous_step, ab2 = p_.integrator == Integrator::ab2, spin = s_.has_spin;
   // A short pair list is not worth sharing: the step then runs on one thread (bitwise the same
@@ -119,7 +131,7 @@ void Simulation::step() {
   const bool share = s_.list.size() >= min_pairs_per_thread_ * static_cast<std::size_t>(max_threads());
   if (!share && max_threads() > 1) ++unshared_steps_;
   const bool timed = share && max_threads() > 1 && team_choice_.adaptive();
-  const auto started = timed ? std::chrono::steady_clock::now() : std::chrono::steady_clock::time_point{};
+  const auto started = mark;
   const ThreadLimit team(share && team_choice_.team() ? max_threads() : 1);
   const int threads = max_threads();
   const Stage stage = !ab2 ? Stage::verlet_first_half : euler ? Stage::euler_start : Stage::ab2;
@@ -137,6 +149,7 @@ void Simulation::step() {
   // AB2, whose step ends there, the scan of post_step is done on the way.
   const double half_skin = (s_.list.cutoff - kDiameter) / 2, limit = half_skin * half_skin;
   bool moved = s_.list.x_ref.cols() != s_.x.cols();
+  lap(times_.other);
   const DormantMove dormant_move = dormant_.step(s_, dt, stage == Stage::ab2, s_.time);
   const Integrate in = integration(ab2, limit);
   const FrontScan scan_of = scan_at(s_.v.data(), static_cast<double>(s_.step + 1) * dt);
@@ -152,23 +165,29 @@ void Simulation::step() {
   Integrate::Ahead ahead;
   Scan found;
   if (fused) {
+    lap(times_.integration);  // (the dormant crystal's move)
     engine_->step_and_compute(s_, dt, work);
     ++fused_steps_;
     work.merge(moved, ahead, found);
+    lap(times_.forces);
     if (moved) throw std::logic_error("Simulation::step: a particle moved beyond half the skin in a step that had none due");
   } else {
     engine_->split().integrate(s_, work);
     work.merge(moved, ahead, found);
     // 3. The list rebuilt if due, the forces.
     if (moved) rebuild_list();
+    lap(times_.integration);
     compute_forces();
+    lap(times_.forces);
   }
   // 4. Velocity Verlet's second half-kick, on the list's awake particles (the list, hence
   // awake list, may be new).
   if (stage == Stage::verlet_first_half) verlet_second_half(s_, dt, scan_at(s_.v.data(), s_.time), found);
+  lap(times_.integration);
   // 5. Scattering and wakes.
   const auto wakes_before = dormant_.wakes();
   post_step(found);
+  lap(times_.scattering);
   // 6. Whether the next step may integrate inside the force pass: no particle will then be beyond
   // half the skin from the reference positions of the list it will use (Integrate::Ahead; after
   // a build here the reference is the current position). After a wake (new grains, not in the
@@ -176,8 +195,9 @@ void Simulation::step() {
   const double reach = (builds_ == builds_before ? std::sqrt(ahead.d2) : 0.0) +
                        std::sqrt(3.0) * dt * ahead.speed * (1 + 1e-12) + 1e-12;
   list_holds_ = predict && dormant_.wakes() == wakes_before && reach < half_skin * (1 - 1e-9);
-  if (timed) team_choice_.record(std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count());
   check_guards();
+  lap(times_.other);
+  if (timed) team_choice_.record(std::chrono::duration<double>(mark - started).count());
 }
 
 // The integrator's view of the state after step() has swapped the buffers (ab2): v(t), a(t),

@@ -33,6 +33,17 @@ struct GuardError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+// The wall time of each part of the steps, summed over this process's steps (step()), in
+// seconds: where a run's time goes (demrun's closing summary).
+struct StepTimes {
+  double forces = 0;       // the force pass; on several threads the integration inside it too
+  double integration = 0;  // the integration outside the force pass, the dormant crystal's move
+  double builds = 0;       // pair-list builds, wherever they fall
+  double scattering = 0;   // scattering and wakes, less their builds
+  double other = 0;        // the rest of step(): its set-up, the guards
+  [[nodiscard]] double total() const { return forces + integration + builds + scattering + other; }
+};
+
 class Simulation {
  public:
   Simulation(const DemParams::Resolved& params, const ParticleSet& grains,
@@ -83,6 +94,7 @@ class Simulation {
   [[nodiscard]] std::int64_t fused_steps() const { return fused_steps_; }
   // Steps that ran on one thread of several because their pair list was short (step()).
   [[nodiscard]] std::int64_t unshared_steps() const { return unshared_steps_; }
+  [[nodiscard]] const StepTimes& step_times() const { return times_; }
 
   // After a resume: rebuilds the pair list from the restored state and puts back the springs of
   // the pairs in contact (the accelerations are restored by the caller, not recomputed). The
@@ -148,6 +160,7 @@ class Simulation {
   std::size_t min_pairs_per_thread_ = kMinPairsPerThread;
   std::int64_t unshared_steps_ = 0;  // steps on one thread of several (min_pairs_per_thread_)
   TeamChoice team_choice_;
+  StepTimes times_;
 };
 
 }  // namespace gj::dem

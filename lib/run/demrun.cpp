@@ -1,6 +1,7 @@
 #include "run/demrun.hpp"
 
 #include <atomic>
+#include <chrono>
 #include <cmath>
 #include <csignal>
 #include <cstdio>
@@ -284,8 +285,10 @@ std::unique_ptr<TrajectoryWriter> start_output(const RunOptions& opt, Inputs& in
 // builds. clause() gives the means per step (what a step's cost follows, docs/PERFORMANCE.md).
 struct Work {
   std::int64_t builds_before, contacts_before;
+  StepTimes times_before;
   std::int64_t steps = 0;
   double awake_steps = 0, listed_pairs = 0;
+  double output = 0;  // seconds writing frames, scattering records, checkpoints and progress
   void add(const Simulation& sim) {
     ++steps;
     awake_steps += static_cast<double>(sim.in_flight() - sim.dormant_count());
@@ -297,11 +300,22 @@ struct Work {
     return fmt::format("work per step: {:.0f} awake grains, {:.0f} listed pairs, {:.0f} pairs in contact (mean of "
                        "{} builds)", awake_steps / steps, listed_pairs / steps, per_build, builds);
   }
+  // Where the stepping loop's `loop` seconds went (StepTimes), in per cent.
+  [[nodiscard]] std::string time_clause(const Simulation& sim, double loop) const {
+    const StepTimes& t = sim.step_times();
+    const StepTimes& b = times_before;
+    const double rest = loop - (t.total() - b.total()) - output;
+    const auto pc = [&](double seconds) { return loop > 0 ? 100 * seconds / loop : 0.0; };
+    return fmt::format("time: forces {:.1f} %, integration {:.1f} %, pair-list builds {:.1f} %, scattering and "
+                       "wakes {:.1f} %, output {:.1f} %, the rest {:.1f} % (of {:.3g} s of steps)",
+                       pc(t.forces - b.forces), pc(t.integration - b.integration), pc(t.builds - b.builds),
+                       pc(t.scattering - b.scattering), pc(output), pc(t.other - b.other + rest), loop);
+  }
 };
 
-// The closing summary line: list builds, steps on one thread, the dormant crystal's share and the
-// work per step.
-std::string summary(const Simulation& sim, const Setup& set, double grain_steps, const Work& work) {
+// The closing summary line: list builds, steps on one thread, the dormant crystal's share, the
+// work per step and where the stepping loop's time went.
+std::string summary(const Simulation& sim, const Setup& set, double grain_steps, const Work& work, double loop) {
   std::string how = fmt::format("{} pair-list builds", sim.list_builds());
   if (sim.unshared_steps() > 0)
     how += fmt::format("; {} of the steps on one thread (under {} listed pairs per thread)", sim.unshared_steps(),
@@ -314,7 +328,7 @@ std::string summary(const Simulation& sim, const Setup& set, double grain_steps,
                       "(largest overlap of a woken grain {:.2g} d; the crystal moved back {:.2g} d in all to undo such overlaps); {}",
                       set.params.wake_tol, 100 * work.awake_steps / grain_steps, sim.wakes(), sim.max_wake_overlap(),
                       sim.wake_shift(), how);
-  if (work.steps > 0) how += "; " + work.clause(sim);
+  if (work.steps > 0) how += "; " + work.clause(sim) + "; " + work.time_clause(sim, loop);
   return how;
 }
 
@@ -417,11 +431,14 @@ void run_demrun(const RunOptions& opt, const io::Provenance& prov) {
   Progress progress(pmode, prov.tool, total_steps, sim.steps());
   SignalGuard signals;
   std::string stop;
-  Work work{sim.list_builds(), sim.contacts_at_builds()};  // (Progress sums the grains in flight)
+  Work work{sim.list_builds(), sim.contacts_at_builds(), sim.step_times()};  // (Progress sums the grains in flight)
+  using Clock = std::chrono::steady_clock;
+  const auto loop_start = Clock::now();
   try {
     // (the clock from steps() and time(): system() would bring the dormant grains up to date)
     while (sim.steps() < total_steps && sim.in_flight() > 0) {
       sim.step();
+      const auto output_start = Clock::now();
       const std::int64_t step = sim.steps();
       writer->scattered(sim.take_scattered());
       if (step % set.frame_every == 0) writer->frame(sim);
@@ -430,6 +447,7 @@ void run_demrun(const RunOptions& opt, const io::Provenance& prov) {
         checkpoints.write();
       }
       progress.update(step, sim.time(), sim.in_flight(), sim.in_flight());
+      work.output += std::chrono::duration<double>(Clock::now() - output_start).count();
       work.add(sim);
       if (const int sig = g_signal.load()) {
         stop = fmt::format("interrupted by {} at step {} (t = {:.6g})", sig == SIGINT ? "SIGINT" : "SIGTERM", step, sim.time());
@@ -439,6 +457,7 @@ void run_demrun(const RunOptions& opt, const io::Provenance& prov) {
   } catch (const GuardError& e) {
     stop = e.what();
   }
+  const double loop = std::chrono::duration<double>(Clock::now() - loop_start).count();
   const System& s = sim.system();
   const bool finished = stop.empty();
   const bool guard = !finished && g_signal.load() == 0;
@@ -456,7 +475,7 @@ void run_demrun(const RunOptions& opt, const io::Provenance& prov) {
   progress.finish(s.step, s.time, sim.in_flight(), finished ? "done" : "stopped");
   if (pmode != Progress::Mode::none)
     std::fprintf(stderr, "%s: %s\n", prov.tool.c_str(),
-                 summary(sim, set, progress.grain_steps(), work).c_str());
+                 summary(sim, set, progress.grain_steps(), work, loop).c_str());
   const std::string ck_failed = checkpoints.failure();
   if (!finished) {
     std::string where = fmt::format("frames so far in {}", opt.output);

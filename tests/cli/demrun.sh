@@ -191,4 +191,16 @@ g, l, c = map(int, re.search(r"work per step: (\d+) awake grains, (\d+) listed p
 n = h5py.File("pwork.h5")["particles/grains/position/value"].shape[1]
 assert g == n and 0 < c < l, (g, n, l, c)
 PY
+# ... and where the loop's time went: six shares, none negative, adding up to 100 % (to the
+# rounding of each to 0.1 %), the force pass the largest.
+"$py" - "$(tail -1 pwork.err)" <<'PY' && ok || { bad "the summary's time per part"; tail -1 pwork.err; }
+import re, sys
+m = re.search(r"time: forces ([\d.]+) %, integration ([\d.]+) %, pair-list builds ([\d.]+) %, "
+              r"scattering and wakes ([\d.]+) %, output ([\d.]+) %, the rest (-?[\d.]+) % \(of ([\d.e+-]+) s of steps\)$",
+              sys.argv[1])
+assert m, sys.argv[1]
+parts = [float(x) for x in m.groups()[:6]]
+assert all(p >= 0 for p in parts) and abs(sum(parts) - 100) <= 0.35, parts
+assert parts[0] == max(parts) and float(m.group(7)) > 0, parts
+PY
 summary "demrun cli"
