@@ -8,12 +8,16 @@
 # The scene: a jet D_JET wide and LENGTH long (fill 0.9, seed 11) on a target D_TAR wide, dt 0.002,
 # to T_END, mu 0.2, no frames but the last. The defaults are the standard scene (10, 200, 22, 250);
 # D_JET=32 LENGTH=200 D_TAR=70 T_END=60 is a jet of 204,899 grains at the same X = 2.2.
-# Not part of ctest. Environment: BIN (build/bin), REPEAT (3), WORK (scratch; its jet and wall
-# files are reused), DEMRUN_FLAGS (more options for all three runs).
+# T_FROM times the window from T_FROM to T_END only: each run resumes a checkpoint at T_FROM (made
+# once, on two threads, and kept in WORK), so that the share can be read phase by phase:
+#   for w in "0 100" "100 150" "150 175" "175 250"; do set -- $w; T_FROM=$1 T_END=$2 bash bench/thread_bound.sh; done
+# Not part of ctest. Environment: BIN (build/bin), REPEAT (3), WORK (scratch; its jet, wall and
+# checkpoint files are reused), DEMRUN_FLAGS (more options for all three runs and the checkpoint's).
 set -euo pipefail
 die() { echo "thread_bound: $*" >&2; exit 1; }
 BIN=$(cd "${BIN:-build/bin}" 2>/dev/null && pwd) || die "no ${BIN:-build/bin} (build the tools, or set BIN)"
-REPEAT=${REPEAT:-3}; D_JET=${D_JET:-10}; LENGTH=${LENGTH:-200}; D_TAR=${D_TAR:-22}; T_END=${T_END:-250}
+REPEAT=${REPEAT:-3}; D_JET=${D_JET:-10}; LENGTH=${LENGTH:-200}; D_TAR=${D_TAR:-22}; T_END=${T_END:-250}; T_FROM=${T_FROM:-0}
+awk -v a="$T_FROM" -v b="$T_END" 'BEGIN {exit !(a >= 0 && b > a)}' || die "needs 0 <= T_FROM < T_END (T_FROM $T_FROM, T_END $T_END)"
 [ "$(nproc)" -ge 2 ] || die "needs 2 cores (nproc: $(nproc))"
 command -v taskset >/dev/null || die "needs taskset (apt-get install util-linux)"
 command -v /usr/bin/time >/dev/null || die "needs /usr/bin/time (apt-get install time)"
@@ -24,15 +28,22 @@ jet=jet-$D_JET-$LENGTH.h5 wall=wall-$D_TAR.h5
 [ -e "$wall" ] || "$BIN/wallgen" --diameter "$D_TAR" -o "$wall" >/dev/null
 # shellcheck disable=SC2206
 extra=(${DEMRUN_FLAGS:-})
+scene=(--jet "$jet" --wall "$wall" --dt 0.002 --frame-dt "$T_END" --float32)
+if [ "$T_FROM" != 0 ]; then  # the window's start, once: later runs resume it (as every run then does)
+  ck=ck-$D_JET-$LENGTH-$D_TAR-$T_FROM.h5
+  [ -e "$ck" ] || "$BIN/demrun" "${scene[@]}" --t-end "$T_FROM" --threads 2 --progress none "${extra[@]}" \
+    --checkpoint "$ck" -o start.h5 2>err.txt || die "demrun failed making the checkpoint at $T_FROM: $(tail -1 err.txt)"
+  scene=(--resume "$ck")
+fi
 run() {  # THREADS [taskset -c CORE]: prints the wall time
   local threads=$1; shift
-  /usr/bin/time -f %e -o time.txt "$@" "$BIN/demrun" --jet "$jet" --wall "$wall" --dt 0.002 --t-end "$T_END" \
-    --threads "$threads" --frame-dt "$T_END" --float32 --progress none "${extra[@]}" -o traj.h5 2>err.txt \
+  /usr/bin/time -f %e -o time.txt "$@" "$BIN/demrun" "${scene[@]}" --t-end "$T_END" \
+    --threads "$threads" --progress none "${extra[@]}" -o traj.h5 2>err.txt \
     || die "demrun failed: $(tail -1 err.txt)"
   tail -1 time.txt
 }
 grains=$(/usr/bin/python3 -c "import h5py; print(h5py.File('$jet')['parameters/jetgen'].attrs['count'])")
-echo "thread_bound: $grains grains (D_jet $D_JET, L $LENGTH, D_tar $D_TAR) to t = $T_END, $(nproc) cores," \
+echo "thread_bound: $grains grains (D_jet $D_JET, L $LENGTH, D_tar $D_TAR) from t = $T_FROM to $T_END, $(nproc) cores," \
   "$(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | xargs), $(date -u +%F)"
 printf "%-6s %10s %10s %10s %12s %11s %11s\n" round core0_s core1_s 2thr_s bound_s speedup efficiency
 effs=()
