@@ -162,6 +162,7 @@ print()
 x = ratio(l1, d1)
 if x:
     print(f"target: demrun 1 thread >= 3x LAMMPS 1 core: {x:.2f}x ({'met' if x >= 3 else 'NOT met'})")
+    print(f"target: demrun 1 thread >= 5x LAMMPS 1 core: {x:.2f}x ({'met' if x >= 5 else 'NOT met'})")
 x = ratio(d1, d2)
 if x:
     print(f"target: demrun 2 threads >= 1.8x 1 thread: {x:.2f}x ({'met' if x >= 1.8 else 'NOT met'})")
@@ -181,6 +182,8 @@ if cores:
         if eff:
             print(f"  two threads ran at {100 * median(eff):.0f} % of both cores' capacity, 1 / (1/t0 + 1/t1) "
                   f"(median over rounds)")
+            print(f"target: two threads >= 85 % of both cores' capacity: {100 * median(eff):.0f} % "
+                  f"({'met' if median(eff) >= 0.85 else 'NOT met'})")
     print(f"  hand-offs between the cores (bench/fork_join.cpp, TSC cycles, median over rounds): an empty "
           f"OpenMP region {median(h[0] for h in handoff):.0f}, a flag's round trip {median(h[1] for h in handoff):.0f}")
 if d1 in runs and l1 in runs:
