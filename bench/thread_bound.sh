@@ -9,7 +9,7 @@
 # to T_END, mu 0.2, no frames but the last. The defaults are the standard scene (10, 200, 22, 250);
 # D_JET=32 LENGTH=200 D_TAR=70 T_END=60 is a jet of 204,899 grains at the same X = 2.2.
 # T_FROM times the window from T_FROM to T_END only: each run resumes a checkpoint at T_FROM (made
-# once, on two threads, and kept in WORK), so that the share can be read phase by phase:
+# once per window, on two threads, and kept in WORK), so that the share can be read phase by phase:
 #   for w in "0 100" "100 150" "150 175" "175 250"; do set -- $w; T_FROM=$1 T_END=$2 bash bench/thread_bound.sh; done
 # Not part of ctest. Environment: BIN (build/bin), REPEAT (3), WORK (scratch; its jet, wall and
 # checkpoint files are reused), DEMRUN_FLAGS (more options for all three runs and the checkpoint's).
@@ -30,7 +30,7 @@ jet=jet-$D_JET-$LENGTH.h5 wall=wall-$D_TAR.h5
 extra=(${DEMRUN_FLAGS:-})
 scene=(--jet "$jet" --wall "$wall" --dt 0.002 --frame-dt "$T_END" --float32)
 if [ "$T_FROM" != 0 ]; then  # the window's start, once: later runs resume it (as every run then does)
-  ck=ck-$D_JET-$LENGTH-$D_TAR-$T_FROM.h5
+  ck=ck-$D_JET-$LENGTH-$D_TAR-$T_FROM-$T_END.h5  # (its frame grid is the window's: --frame-dt T_END)
   [ -e "$ck" ] || "$BIN/demrun" "${scene[@]}" --t-end "$T_FROM" --threads 2 --progress none "${extra[@]}" \
     --checkpoint "$ck" -o start.h5 2>err.txt || die "demrun failed making the checkpoint at $T_FROM: $(tail -1 err.txt)"
   scene=(--resume "$ck")

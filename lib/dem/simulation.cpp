@@ -165,7 +165,7 @@ void Simulation::step() {
   Integrate::Ahead ahead;
   Scan found;
   if (fused) {
-    lap(times_.integration);  // (the dormant crystal's move)
+    lap(times_.integration);  // (the dormant crystal's move, the integration's set-up)
     engine_->step_and_compute(s_, dt, work);
     ++fused_steps_;
     work.merge(moved, ahead, found);

@@ -282,7 +282,9 @@ std::unique_ptr<TrajectoryWriter> start_output(const RunOptions& opt, Inputs& in
 
 // What the steps of this process computed, summed over them: the awake grains in flight (the
 // dormant crystal's share) and the listed pairs; the pairs in contact are counted at the list
-// builds. clause() gives the means per step (what a step's cost follows, docs/PERFORMANCE.md).
+// builds. clause() gives the means per step (what a step's cost follows, docs/PERFORMANCE.md);
+// time_clause() where the loop's time went: Simulation's StepTimes since the loop began
+// (times_before) and the loop's own output.
 struct Work {
   std::int64_t builds_before, contacts_before;
   StepTimes times_before;
