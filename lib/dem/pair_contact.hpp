@@ -5,6 +5,7 @@
 #include <cstdint>
 
 #include "dem/contact.hpp"
+#include "dem/contact4.hpp"
 #include "dem/pass_view.hpp"
 #include "dem/vec4.hpp"
 
@@ -40,5 +41,73 @@ template <class Law>
   if constexpr (Law::needs_spin) put(s.pair_torque, k, c.torque);
   return true;
 }
+
+#if defined(__AVX2__)
+// pair_contact() for each listed slot listed[0 .. n) (list_near(); row_of: each slot's row), for
+// a law with a four-contact form (contact4.hpp): the contacts four at a time, the last ones
+// (fewer than four) one by one. Each contact's force, torque and spring are stored in its slot
+// and its flag set; a slot whose grains are not both active gets its flag cleared. The pair
+// loops then add the stored forces in their own order (pairs_serial.hpp, pairs_parallel.hpp).
+// Returns the number of contacts; max_overlap becomes the largest of it and their overlaps (as
+// std::max over them in slot order: the same value).
+template <class Law>
+inline std::int64_t slot_contacts4(const Law& law, const PassView& s, const std::int32_t* row_of,
+                                   const std::int32_t* listed, std::int32_t n, double dt, double& max_overlap) {
+  static_assert(kHasContact4<Law> && Law::needs_spin && Law::history_size == 3);
+  using V = PairVec;
+  const Eigen::Index ng = s.n_grains;
+  __m256d overlap = _mm256_set1_pd(max_overlap);  // each lane std::max(its maximum, overlap)
+  std::int32_t batch[4];
+  std::int64_t contacts = 0;
+  int b = 0;
+  ContactForce<V> c;
+  for (std::int32_t h = 0; h < n; ++h) {
+    const std::int32_t k = listed[h], i = row_of[k], j = s.partner[k];
+    if (!s.active[i] || !s.active[j]) {
+      s.touching[k] = 0;
+      continue;
+    }
+    batch[b++] = k;
+    if (b < 4) continue;
+    b = 0;
+    V r[4], g[4], w[4], sp[4];
+    for (int l = 0; l < 4; ++l) {
+      const std::int32_t kl = batch[l], il = row_of[kl], jl = s.partner[kl];
+      r[l] = get(s.x, il) - get(s.x, jl);
+      g[l] = get(s.v, il) - get(s.v, jl);
+      w[l] = get(s.w, il) + (jl < ng ? get(s.w, jl) : zero_vector<V>());
+      sp[l] = s.touching[kl] ? load3<V>(s.history + 3 * static_cast<std::size_t>(kl)) : zero_vector<V>();
+      s.touching[kl] = 1;
+    }
+    const X4 r_ij = transpose(r[0], r[1], r[2], r[3]);
+    X4 spring = transpose(sp[0], sp[1], sp[2], sp[3]);
+    const Contact4 c4 = contact4(law, r_ij, x4::dot(r_ij, r_ij), transpose(g[0], g[1], g[2], g[3]),
+                                 transpose(w[0], w[1], w[2], w[3]), spring, dt);
+    overlap = _mm256_max_pd(c4.overlap, overlap);  // (std::max(m, o) is o where o > m)
+    V f[4], t[4];
+    transpose(c4.force, f);
+    transpose(c4.torque, t);
+    transpose(spring, sp);
+    for (int l = 0; l < 4; ++l) {
+      const std::int32_t kl = batch[l];
+      store3(s.history + 3 * static_cast<std::size_t>(kl), sp[l]);
+      put(s.pair_force, kl, f[l]);
+      put(s.pair_torque, kl, t[l]);
+    }
+    contacts += 4;
+  }
+  alignas(32) double lanes[4];
+  _mm256_store_pd(lanes, overlap);
+  for (const double o : lanes) max_overlap = std::max(max_overlap, o);
+  for (int l = 0; l < b; ++l) {
+    const std::int32_t k = batch[l], i = row_of[k], j = s.partner[k];
+    const V r_ij = get(s.x, i) - get(s.x, j);
+    pair_contact(law, s, i, true, r_ij, dot(r_ij, r_ij), k, j, dt, c);
+    max_overlap = std::max(max_overlap, c.overlap);
+    ++contacts;
+  }
+  return contacts;
+}
+#endif
 
 }  // namespace gj::dem

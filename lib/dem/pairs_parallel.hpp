@@ -126,6 +126,10 @@ class ParallelPairs {
         std::int32_t* const listed = near + slots[r] + r;
         const std::int32_t n_near = list_near<Law>(s, row_of, slots[r], slots[r + 1], listed);
         listed[n_near] = std::numeric_limits<std::int32_t>::max();  // (a sentinel past the last)
+#if defined(__AVX2__)
+        // (the contacts first, four at a time, into their slots: the rows add what they hold)
+        if constexpr (kHasContact4<Law>) contacts += slot_contacts4(law, s, row_of, listed, n_near, dt, max_overlap);
+#endif
         const std::int32_t* h = listed;
         for (auto m = rows[r]; m < rows[r + 1]; ++m) {
           const Eigen::Index i = awake[m];
@@ -134,16 +138,22 @@ class ParallelPairs {
           V f_i = zero_vector<V>(), t_i = zero_vector<V>();  // the sum over i's own pairs, in slot order
           for (const auto k1 = s.start[i + 1]; *h < k1; ++h) {
             const std::int32_t k = *h, j = s.partner[k];
-            const V r_ij = x_i - get(s.x, j);
-            if (!pair_contact(law, s, i, ai, r_ij, dot(r_ij, r_ij), k, j, dt, c)) continue;
+            if constexpr (kHasContact4<Law>) {
+              if (!s.touching[k]) continue;
+              c.force = get(s.pair_force, k);
+              c.torque = get(s.pair_torque, k);
+            } else {
+              const V r_ij = x_i - get(s.x, j);
+              if (!pair_contact(law, s, i, ai, r_ij, dot(r_ij, r_ij), k, j, dt, c)) continue;
+              ++contacts;
+              max_overlap = std::max(max_overlap, c.overlap);
+            }
             f_i += c.force;
             if (direct[j]) {  // (only grains are direct)
               put(s.a, j, get(s.a, j) - c.force);
               if constexpr (Law::needs_spin) put(s.alpha, j, get(s.alpha, j) + c.torque);
             }
             if constexpr (Law::needs_spin) t_i += c.torque;
-            ++contacts;
-            max_overlap = std::max(max_overlap, c.overlap);
           }
           if (direct[i]) {  // every reverse pair has arrived
             put(s.a, i, (f_i + get(s.a, i)) / kMass);

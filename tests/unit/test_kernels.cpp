@@ -11,6 +11,7 @@
 #include <cstring>
 #include <random>
 
+#include "dem/contact4.hpp"
 #include "dem/kernels.hpp"
 
 using gj::dem::PairVec;
@@ -191,3 +192,71 @@ TEST_CASE("the contact law gives docs/MODEL.md's forces, torques and springs, co
   CHECK(sticking > 1000);
   CHECK(pulling > 500);
 }
+
+#if defined(__AVX2__)
+namespace {
+// Four contacts at once (dem/contact4.hpp) against the one-contact law, lane by lane, over the
+// same kinds of contacts as compare() and springs along the normal (nothing left after turning
+// into the tangent plane).
+template <bool Clip>
+void compare4(const gj::dem::ContactLaw<gj::dem::NormalHooke<Clip>, gj::dem::CundallStrack>& law, std::uint64_t seed,
+              int& slips, int& along) {
+  using gj::dem::V4;
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(-1, 1), gap(0.0, 0.05);
+  for (int c = 0; c < 5000; ++c) {
+    V4 r[4], v[4], w[4], sp[4];
+    gj::dem::ContactForce<PairVec> one[4];
+    PairVec spring_one[4];
+    for (int l = 0; l < 4; ++l) {
+      Vec3 dir(u(rng), u(rng), u(rng));
+      while (dir.squaredNorm() < 1e-6) dir = Vec3(u(rng), u(rng), u(rng));
+      const Vec3 r_ij = dir.normalized() * (1.0 - gap(rng));
+      const int kind = static_cast<int>(rng() % 5);  // 0 new, 1 along the normal, else any spring
+      const Vec3 spring = kind == 0   ? Vec3::Zero()
+                          : kind == 1 ? Vec3(0.01 * u(rng) * r_ij)
+                                      : Vec3(0.1 * Vec3(u(rng), u(rng), u(rng)));
+      along += kind == 1;
+      double in[12] = {r_ij[0], r_ij[1], r_ij[2], u(rng), u(rng), u(rng), 2 * u(rng), 2 * u(rng), 2 * u(rng),
+                       spring[0], spring[1], spring[2]};
+      r[l] = gj::dem::load3<V4>(in), v[l] = gj::dem::load3<V4>(in + 3), w[l] = gj::dem::load3<V4>(in + 6);
+      sp[l] = spring_one[l] = gj::dem::load3<V4>(in + 9);
+      one[l] = law(r[l], gj::dem::dot(r[l], r[l]), v[l], w[l], &spring_one[l], 0.002);
+      const double f_n = law.normal(one[l].overlap, gj::dem::dot(v[l], r[l] * (1.0 / std::sqrt(gj::dem::dot(r[l], r[l])))));
+      const Vec3 f_t = to_vec3(one[l].force) - f_n * to_vec3(r[l]).normalized();
+      if (f_n > 0 && std::abs(f_t.norm() - law.tangential.mu * f_n) < 1e-9 * f_n) ++slips;
+    }
+    const gj::dem::X4 r4 = gj::dem::transpose(r[0], r[1], r[2], r[3]);
+    gj::dem::X4 spring4 = gj::dem::transpose(sp[0], sp[1], sp[2], sp[3]);
+    const gj::dem::Contact4 four = gj::dem::contact4(law, r4, gj::dem::x4::dot(r4, r4), gj::dem::transpose(v[0], v[1], v[2], v[3]),
+                                                     gj::dem::transpose(w[0], w[1], w[2], w[3]), spring4, 0.002);
+    V4 f[4], t[4], s[4];
+    gj::dem::transpose(four.force, f);
+    gj::dem::transpose(four.torque, t);
+    gj::dem::transpose(spring4, s);
+    alignas(32) double overlap[4];
+    _mm256_store_pd(overlap, four.overlap);
+    for (int l = 0; l < 4; ++l) {
+      INFO("contacts " << c << ", lane " << l << " of seed " << seed);
+      REQUIRE(same_bits(to_vec3(one[l].force), f[l]));
+      REQUIRE(same_bits(to_vec3(one[l].torque), t[l]));
+      REQUIRE(same_bits(to_vec3(spring_one[l]), s[l]));
+      REQUIRE(same_bits(one[l].overlap, overlap[l]));
+    }
+  }
+}
+}  // namespace
+
+TEST_CASE("four contacts at once are bitwise the one-contact law, lane by lane", "[kernels]") {
+  using Frictional = gj::dem::ContactLaw<gj::dem::NormalHooke<false>, gj::dem::CundallStrack>;
+  using Clipped = gj::dem::ContactLaw<gj::dem::NormalHooke<true>, gj::dem::CundallStrack>;
+  static_assert(gj::dem::kHasContact4<Frictional> && gj::dem::kHasContact4<Clipped>);
+  int slips = 0, along = 0;
+  compare4(Frictional{{498.0, 2.88}, {99.6, 1.44, 0.2}}, 6, slips, along);
+  // Both regimes were met, and springs with nothing left in the tangent plane.
+  CHECK(slips > 1000);
+  CHECK(slips < 19000);
+  CHECK(along > 1000);
+  compare4(Clipped{{498.0, 2.88}, {99.6, 1.44, 0.5}}, 7, slips, along);
+}
+#endif
