@@ -49,10 +49,16 @@ template <class Law>
 // and its flag set; a slot whose grains are not both active gets its flag cleared. The pair
 // loops then add the stored forces in their own order (pairs_serial.hpp, pairs_parallel.hpp).
 // Returns the number of contacts; max_overlap becomes the largest of it and their overlaps (as
-// std::max over them in slot order: the same value).
-template <class Law>
+// std::max over them in slot order: the same value). Each contact is also handed to
+// `add(k, i, j, force, torque)`, in slot order, as soon as it is computed (the one-thread pass
+// sums there).
+struct NoAdd {
+  void operator()(std::int32_t, std::int32_t, std::int32_t, const PairVec&, const PairVec&) const {}
+};
+template <class Law, class Add = NoAdd>
 inline std::int64_t slot_contacts4(const Law& law, const PassView& s, const std::int32_t* row_of,
-                                   const std::int32_t* listed, std::int32_t n, double dt, double& max_overlap) {
+                                   const std::int32_t* listed, std::int32_t n, double dt, double& max_overlap,
+                                   const Add& add = {}) {
   static_assert(kHasContact4<Law> && Law::needs_spin && Law::history_size == 3);
   using V = PairVec;
   const Eigen::Index ng = s.n_grains;
@@ -93,6 +99,7 @@ inline std::int64_t slot_contacts4(const Law& law, const PassView& s, const std:
       store3(s.history + 3 * static_cast<std::size_t>(kl), sp[l]);
       put(s.pair_force, kl, f[l]);
       put(s.pair_torque, kl, t[l]);
+      add(kl, row_of[kl], s.partner[kl], f[l], t[l]);
     }
     contacts += 4;
   }
@@ -103,6 +110,7 @@ inline std::int64_t slot_contacts4(const Law& law, const PassView& s, const std:
     const std::int32_t k = batch[l], i = row_of[k], j = s.partner[k];
     const V r_ij = get(s.x, i) - get(s.x, j);
     pair_contact(law, s, i, true, r_ij, dot(r_ij, r_ij), k, j, dt, c);
+    add(k, i, j, c.force, c.torque);
     max_overlap = std::max(max_overlap, c.overlap);
     ++contacts;
   }

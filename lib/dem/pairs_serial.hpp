@@ -54,29 +54,28 @@ class SerialPairs {
     near_.resize(static_cast<std::size_t>(n_slots));
     std::int32_t* const listed = near_.data();
     const std::int32_t n_near = list_near<Law>(s, row_of, 0, n_slots, listed);
+    // Each contact's force to i's own sum and, opposite, to j; its torque to both.
+    auto add = [&](std::int32_t /*k*/, std::int32_t i, std::int32_t j, const V& force, const V& torque) {
+      put(own_f, i, get(own_f, i) + force);
+      put(s.a, j, get(s.a, j) - force);
+      if constexpr (Law::needs_spin) {
+        put(own_t, i, get(own_t, i) + torque);
+        if (j < ng) put(s.alpha, j, get(s.alpha, j) + torque);
+      }
+    };
 #if defined(__AVX2__)
-    // (the contacts first, four at a time, into their slots: the loop adds what they hold)
-    if constexpr (kHasContact4<Law>) contacts = slot_contacts4(law, s, row_of, listed, n_near, dt, max_overlap);
+    if constexpr (kHasContact4<Law>)  // (four contacts at a time, each added as it comes)
+      contacts = slot_contacts4(law, s, row_of, listed, n_near, dt, max_overlap, add);
 #endif
-    for (std::int32_t h = 0; h < n_near; ++h) {
-      const std::int32_t k = listed[h], i = row_of[k], j = s.partner[k];
-      if constexpr (kHasContact4<Law>) {
-        if (!s.touching[k]) continue;
-        c.force = get(s.pair_force, k);
-        c.torque = get(s.pair_torque, k);
-      } else {
+    if constexpr (!kHasContact4<Law>)
+      for (std::int32_t h = 0; h < n_near; ++h) {
+        const std::int32_t k = listed[h], i = row_of[k], j = s.partner[k];
         const V r_ij = get(s.x, i) - get(s.x, j);
         if (!pair_contact(law, s, i, s.active[i], r_ij, dot(r_ij, r_ij), k, j, dt, c)) continue;
+        add(k, i, j, c.force, c.torque);
         ++contacts;
         max_overlap = std::max(max_overlap, c.overlap);
       }
-      put(own_f, i, get(own_f, i) + c.force);
-      put(s.a, j, get(s.a, j) - c.force);
-      if constexpr (Law::needs_spin) {
-        put(own_t, i, get(own_t, i) + c.torque);
-        if (j < ng) put(s.alpha, j, get(s.alpha, j) + c.torque);
-      }
-    }
     for (std::size_t m = 0; m < n_awake_grains; ++m) {
       const Eigen::Index i = awake[m];
       put(s.a, i, (get(own_f, i) + get(s.a, i)) / kMass);
