@@ -4,8 +4,8 @@
 // operations of ContactLaw::operator() on V4 in the same order, and the law's two branches
 // (a spring to turn into the tangent plane, a contact that slips) are both computed and then
 // chosen per lane, so each contact gets bitwise what the one-contact law gives it
-// (tests/unit/test_kernels.cpp). The one-thread pair pass feeds it its contacts four at a time
-// (pairs_serial.hpp): per contact about a third of the instructions of the one-contact law.
+// (tests/unit/test_kernels.cpp). Both pair passes feed it their contacts four at a time
+// (slot_contacts4, pair_contact.hpp; docs/PERFORMANCE.md, "The pair list").
 #include "dem/contact.hpp"
 #include "dem/law_hooke.hpp"
 #include "dem/vec4.hpp"

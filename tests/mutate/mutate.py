@@ -81,11 +81,15 @@ def sync_tree(src):
     """Copy the tracked files (as they are in the checkout, edits included) into src, keeping
     the times of unchanged files so that the build in the scratch tree stays incremental. A
     changed file gets the time of the copy, never the checkout's: an older time than the
-    scratch build's objects (a file that was mutated there, then restored) would not rebuild."""
+    scratch build's objects (a file that was mutated there, then restored) would not rebuild.
+    Files of src that the checkout no longer has (removed or renamed since the last sync) are
+    removed, outside src/build: a stale source would still be built and checked there."""
+    keep = set()
     for rel in tracked_files():
         a, b = os.path.join(ROOT, rel), os.path.join(src, rel)
         if not os.path.isfile(a):
             continue  # (deleted in the checkout, not yet committed)
+        keep.add(os.path.normpath(rel))
         if os.path.isfile(b):
             with open(a, "rb") as fa, open(b, "rb") as fb:
                 if fa.read() == fb.read():
@@ -93,6 +97,13 @@ def sync_tree(src):
         os.makedirs(os.path.dirname(b), exist_ok=True)
         shutil.copyfile(a, b)
         shutil.copymode(a, b)
+    for top, dirs, files in os.walk(src):
+        if os.path.normpath(top) == os.path.normpath(src):
+            dirs[:] = [d for d in dirs if d != "build"]
+        for f in files:
+            rel = os.path.normpath(os.path.relpath(os.path.join(top, f), src))
+            if rel not in keep:
+                os.remove(os.path.join(top, f))
 
 
 def run(cmd, cwd, log):
