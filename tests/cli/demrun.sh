@@ -192,8 +192,12 @@ n = h5py.File("pwork.h5")["particles/grains/position/value"].shape[1]
 assert g == n and 0 < c < l, (g, n, l, c)
 PY
 # ... and where the loop's time went: six shares, none negative, adding up to 100 % (to the
-# rounding of each to 0.1 %), the force pass the largest.
-"$py" - "$(tail -1 pwork.err)" <<'PY' && ok || { bad "the summary's time per part"; tail -1 pwork.err; }
+# rounding of each to 0.1 %), the force pass the largest. (A jet of 1,545 grains, whose steps
+# take some 40 ms in all: one descheduling of a few ms, as on a loaded machine, then cannot
+# make another part the largest, as it could in the 7 ms of the small jet's.)
+"$bin/jetgen" --diameter 8 --length 24 --fill 0.9 --seed 4 -o time_jet.h5 || exit 1
+"$D" --jet time_jet.h5 --wall wall.h5 --t-end 2 --progress log -o ptime.h5 2>ptime.err || bad "the timed run failed"
+"$py" - "$(tail -1 ptime.err)" <<'PY' && ok || { bad "the summary's time per part"; tail -1 ptime.err; }
 import re, sys
 m = re.search(r"time: forces ([\d.]+) %, integration ([\d.]+) %, pair-list builds ([\d.]+) %, "
               r"scattering and wakes ([\d.]+) %, output ([\d.]+) %, the rest (-?[\d.]+) % \(of ([\d.e+-]+) s of steps\)$",
