@@ -24,27 +24,6 @@ inline constexpr bool kHasContact4 = false;
 template <bool Clip>
 inline constexpr bool kHasContact4<ContactLaw<NormalHooke<Clip>, CundallStrack>> = true;
 
-// x, y and z of four contacts.
-struct X4 {
-  __m256d x, y, z;
-};
-
-// Four V4 (x, y, z, -) into X4, and back (lane 3 of each V4 out is not meaningful).
-inline X4 transpose(V4 a, V4 b, V4 c, V4 d) {
-  const __m256d t0 = _mm256_unpacklo_pd(a.v, b.v), t1 = _mm256_unpackhi_pd(a.v, b.v);
-  const __m256d t2 = _mm256_unpacklo_pd(c.v, d.v), t3 = _mm256_unpackhi_pd(c.v, d.v);
-  return {_mm256_permute2f128_pd(t0, t2, 0x20), _mm256_permute2f128_pd(t1, t3, 0x20),
-          _mm256_permute2f128_pd(t0, t2, 0x31)};
-}
-inline void transpose(const X4& s, V4 (&out)[4]) {
-  const __m256d t0 = _mm256_unpacklo_pd(s.x, s.y), t1 = _mm256_unpackhi_pd(s.x, s.y);
-  const __m256d t2 = _mm256_unpacklo_pd(s.z, s.z), t3 = _mm256_unpackhi_pd(s.z, s.z);
-  out[0].v = _mm256_permute2f128_pd(t0, t2, 0x20);
-  out[1].v = _mm256_permute2f128_pd(t1, t3, 0x20);
-  out[2].v = _mm256_permute2f128_pd(t0, t2, 0x31);
-  out[3].v = _mm256_permute2f128_pd(t1, t3, 0x31);
-}
-
 namespace x4 {
 inline __m256d add(__m256d a, __m256d b) { return _mm256_add_pd(a, b); }
 inline __m256d sub(__m256d a, __m256d b) { return _mm256_sub_pd(a, b); }

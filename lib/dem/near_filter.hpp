@@ -60,12 +60,8 @@ inline std::int32_t list_near(const PassView& s, const std::int32_t* row_of, std
                                       load3<V4>(x + 3 * static_cast<std::int64_t>(s.partner[kk])).v);
       return _mm256_mul_pd(r, r);
     };
-    const __m256d s0 = sq(k), s1 = sq(k + 1), s2 = sq(k + 2), s3 = sq(k + 3);
-    const __m256d t0 = _mm256_unpacklo_pd(s0, s1), t1 = _mm256_unpackhi_pd(s0, s1);
-    const __m256d t2 = _mm256_unpacklo_pd(s2, s3), t3 = _mm256_unpackhi_pd(s2, s3);
-    const __m256d xx = _mm256_permute2f128_pd(t0, t2, 0x20), yy = _mm256_permute2f128_pd(t1, t3, 0x20),
-                  zz = _mm256_permute2f128_pd(t0, t2, 0x31);
-    const __m256d q = _mm256_add_pd(_mm256_add_pd(xx, yy), zz);  // as dot(): (x^2 + y^2) + z^2
+    const X4 sq4 = transpose(V4{sq(k)}, V4{sq(k + 1)}, V4{sq(k + 2)}, V4{sq(k + 3)});
+    const __m256d q = _mm256_add_pd(_mm256_add_pd(sq4.x, sq4.y), sq4.z);  // as dot(): (x^2 + y^2) + z^2
     // within: !(q >= range2) && q != 0 (NaN goes on to contact(), as it always did)
     const int in = _mm256_movemask_pd(
         _mm256_andnot_pd(_mm256_cmp_pd(q, touch2, _CMP_GE_OQ), _mm256_cmp_pd(q, zero, _CMP_NEQ_UQ)));

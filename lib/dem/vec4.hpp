@@ -9,6 +9,8 @@
 // bitwise what it computes on Eigen vectors (tests/unit/test_kernels.cpp checks it), with one
 // instruction where Eigen issues up to three. Elsewhere PairVec is Eigen's Vector3d.
 // Loads and stores touch the three components only (the arrays hold 3-vectors back to back).
+// X4 holds four 3-vectors with one register per component, for the loops that work on four at
+// once (near_filter.hpp, contact4.hpp).
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
@@ -71,6 +73,26 @@ inline void store3(double* p, V4 a) {
   _mm_store_sd(p + 2, _mm256_extractf128_pd(a.v, 1));
 }
 using PairVec = V4;
+
+// x, y and z of four 3-vectors, one register each (lane l: vector l).
+struct X4 {
+  __m256d x, y, z;
+};
+// Four V4 (x, y, z, -) into X4, and back (lane 3 of each V4 out is not meaningful).
+inline X4 transpose(V4 a, V4 b, V4 c, V4 d) {
+  const __m256d t0 = _mm256_unpacklo_pd(a.v, b.v), t1 = _mm256_unpackhi_pd(a.v, b.v);
+  const __m256d t2 = _mm256_unpacklo_pd(c.v, d.v), t3 = _mm256_unpackhi_pd(c.v, d.v);
+  return {_mm256_permute2f128_pd(t0, t2, 0x20), _mm256_permute2f128_pd(t1, t3, 0x20),
+          _mm256_permute2f128_pd(t0, t2, 0x31)};
+}
+inline void transpose(const X4& s, V4 (&out)[4]) {
+  const __m256d t0 = _mm256_unpacklo_pd(s.x, s.y), t1 = _mm256_unpackhi_pd(s.x, s.y);
+  const __m256d t2 = _mm256_unpacklo_pd(s.z, s.z), t3 = _mm256_unpackhi_pd(s.z, s.z);
+  out[0].v = _mm256_permute2f128_pd(t0, t2, 0x20);
+  out[1].v = _mm256_permute2f128_pd(t1, t3, 0x20);
+  out[2].v = _mm256_permute2f128_pd(t0, t2, 0x31);
+  out[3].v = _mm256_permute2f128_pd(t1, t3, 0x31);
+}
 #else
 using PairVec = Eigen::Vector3d;
 #endif

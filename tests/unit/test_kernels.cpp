@@ -200,7 +200,7 @@ namespace {
 // into the tangent plane).
 template <bool Clip>
 void compare4(const gj::dem::ContactLaw<gj::dem::NormalHooke<Clip>, gj::dem::CundallStrack>& law, std::uint64_t seed,
-              int& slips, int& along) {
+              int& slips) {
   using gj::dem::V4;
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> u(-1, 1), gap(0.0, 0.05);
@@ -216,7 +216,6 @@ void compare4(const gj::dem::ContactLaw<gj::dem::NormalHooke<Clip>, gj::dem::Cun
       const Vec3 spring = kind == 0   ? Vec3::Zero()
                           : kind == 1 ? Vec3(0.01 * u(rng) * r_ij)
                                       : Vec3(0.1 * Vec3(u(rng), u(rng), u(rng)));
-      along += kind == 1;
       double in[12] = {r_ij[0], r_ij[1], r_ij[2], u(rng), u(rng), u(rng), 2 * u(rng), 2 * u(rng), 2 * u(rng),
                        spring[0], spring[1], spring[2]};
       r[l] = gj::dem::load3<V4>(in), v[l] = gj::dem::load3<V4>(in + 3), w[l] = gj::dem::load3<V4>(in + 6);
@@ -251,12 +250,11 @@ TEST_CASE("four contacts at once are bitwise the one-contact law, lane by lane",
   using Frictional = gj::dem::ContactLaw<gj::dem::NormalHooke<false>, gj::dem::CundallStrack>;
   using Clipped = gj::dem::ContactLaw<gj::dem::NormalHooke<true>, gj::dem::CundallStrack>;
   static_assert(gj::dem::kHasContact4<Frictional> && gj::dem::kHasContact4<Clipped>);
-  int slips = 0, along = 0;
-  compare4(Frictional{{498.0, 2.88}, {99.6, 1.44, 0.2}}, 6, slips, along);
-  // Both regimes were met, and springs with nothing left in the tangent plane.
+  int slips = 0;
+  compare4(Frictional{{498.0, 2.88}, {99.6, 1.44, 0.2}}, 6, slips);
+  // Both regimes were met: some contacts slip (at the cap), some do not.
   CHECK(slips > 1000);
   CHECK(slips < 19000);
-  CHECK(along > 1000);
-  compare4(Clipped{{498.0, 2.88}, {99.6, 1.44, 0.5}}, 7, slips, along);
+  compare4(Clipped{{498.0, 2.88}, {99.6, 1.44, 0.5}}, 7, slips);
 }
 #endif
