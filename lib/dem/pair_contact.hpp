@@ -11,6 +11,33 @@
 
 namespace gj::dem {
 
+// What the law reads of the contact in slot k (grain i, partner j) besides r_ij: the relative
+// velocity, the sum of the spins (a wall particle has none) and the spring carried from the last
+// step, zero for a pair that was apart; the slot's flag is set (pair_contact, slot_contacts4).
+struct SlotInput {
+  PairVec v_ij, w_sum, spring;
+};
+template <class Law>
+[[gnu::always_inline]] inline SlotInput slot_input(const PassView& s, Eigen::Index i, std::int32_t j, std::int32_t k) {
+  using V = PairVec;
+  constexpr int H = Law::history_size;
+  SlotInput in{get(s.v, i) - get(s.v, j), zero_vector<V>(), zero_vector<V>()};
+  if constexpr (Law::needs_spin) in.w_sum = get(s.w, i) + (j < s.n_grains ? get(s.w, j) : zero_vector<V>());
+  if constexpr (H > 0)
+    if (s.touching[k]) in.spring = load3<V>(s.history + static_cast<std::size_t>(k) * H);
+  s.touching[k] = 1;
+  return in;
+}
+// A contact's spring, force and torque into slot k.
+template <class Law>
+[[gnu::always_inline]] inline void store_slot(const PassView& s, std::int32_t k, const PairVec& spring,
+                                              const PairVec& force, const PairVec& torque) {
+  constexpr int H = Law::history_size;
+  if constexpr (H > 0) store3(s.history + static_cast<std::size_t>(k) * H, spring);
+  put(s.pair_force, k, force);
+  if constexpr (Law::needs_spin) put(s.pair_torque, k, torque);
+}
+
 // The contact between awake grain i and its listed partner j in slot k, within contact
 // distance (list_near(), near_filter.hpp): false when apart all the same (either of them
 // inactive). Otherwise stores the pair's force (and torque) and spring in its slot and returns
@@ -20,25 +47,13 @@ template <class Law>
 [[gnu::always_inline]] inline bool pair_contact(const Law& law, const PassView& s, Eigen::Index i, bool ai,
                                                 const PairVec& r_ij, double r2, std::int32_t k, std::int32_t j,
                                                 double dt, ContactForce<PairVec>& c) {
-  using V = PairVec;
-  constexpr int H = Law::history_size;
   if (!ai || !s.active[j]) {
     s.touching[k] = 0;
     return false;
   }
-  const bool was_touching = s.touching[k];
-  s.touching[k] = 1;
-  const V v_ij = get(s.v, i) - get(s.v, j);
-  V w_sum = zero_vector<V>();
-  if constexpr (Law::needs_spin) w_sum = get(s.w, i) + (j < s.n_grains ? get(s.w, j) : zero_vector<V>());
-  V spv = zero_vector<V>();
-  double* spring = H ? s.history + static_cast<std::size_t>(k) * H : nullptr;
-  if constexpr (H > 0)
-    if (was_touching) spv = load3<V>(spring);
-  c = law(r_ij, r2, v_ij, w_sum, &spv, dt);
-  if constexpr (H > 0) store3(spring, spv);
-  put(s.pair_force, k, c.force);
-  if constexpr (Law::needs_spin) put(s.pair_torque, k, c.torque);
+  SlotInput in = slot_input<Law>(s, i, j, k);
+  c = law(r_ij, r2, in.v_ij, in.w_sum, &in.spring, dt);
+  store_slot<Law>(s, k, in.spring, c.force, c.torque);
   return true;
 }
 
@@ -61,7 +76,6 @@ inline std::int64_t slot_contacts4(const Law& law, const PassView& s, const std:
                                    const Add& add = {}) {
   static_assert(kHasContact4<Law> && Law::needs_spin && Law::history_size == 3);
   using V = PairVec;
-  const Eigen::Index ng = s.n_grains;
   __m256d overlap = _mm256_set1_pd(max_overlap);  // each lane std::max(its maximum, overlap)
   std::int32_t batch[4];
   std::int64_t contacts = 0;
@@ -80,10 +94,8 @@ inline std::int64_t slot_contacts4(const Law& law, const PassView& s, const std:
     for (int l = 0; l < 4; ++l) {
       const std::int32_t kl = batch[l], il = row_of[kl], jl = s.partner[kl];
       r[l] = get(s.x, il) - get(s.x, jl);
-      g[l] = get(s.v, il) - get(s.v, jl);
-      w[l] = get(s.w, il) + (jl < ng ? get(s.w, jl) : zero_vector<V>());
-      sp[l] = s.touching[kl] ? load3<V>(s.history + 3 * static_cast<std::size_t>(kl)) : zero_vector<V>();
-      s.touching[kl] = 1;
+      const SlotInput in = slot_input<Law>(s, il, jl, kl);
+      g[l] = in.v_ij, w[l] = in.w_sum, sp[l] = in.spring;
     }
     const X4 r_ij = transpose(r[0], r[1], r[2], r[3]);
     X4 spring = transpose(sp[0], sp[1], sp[2], sp[3]);
@@ -96,9 +108,7 @@ inline std::int64_t slot_contacts4(const Law& law, const PassView& s, const std:
     transpose(spring, sp);
     for (int l = 0; l < 4; ++l) {
       const std::int32_t kl = batch[l];
-      store3(s.history + 3 * static_cast<std::size_t>(kl), sp[l]);
-      put(s.pair_force, kl, f[l]);
-      put(s.pair_torque, kl, t[l]);
+      store_slot<Law>(s, kl, sp[l], f[l], t[l]);
       add(kl, row_of[kl], s.partner[kl], f[l], t[l]);
     }
     contacts += 4;
