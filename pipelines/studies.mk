@@ -15,11 +15,12 @@
 #                      does not rerun them; clean-studies removes the whole $(P)
 # with P = $(RUNS)/$(PROFILE). The profiles are pipelines/profile-NAME.mk (every value `?=`, so the
 # command line wins). Layout: $(P)/STUDY/POINT/{point.cfg, jet-K.h5, wall.h5, traj-K.h5, traj-K.xmf,
-# traj-K.time, scatter.h5 | mesh.h5}, K = 1..SEEDS, one file per step and seed (make -j runs seeds in
-# parallel; an interrupted study resumes: demrun continues from its checkpoint). point.cfg holds the
-# point's tool options and is rewritten only when they change, so changing a value on the command
-# line remakes exactly the points it touches. The seed of realisation K is
-# sh pipelines/seed.sh MASTER_SEED STUDY POINT K (a hash, not 1, 2, 3).
+# traj-K.time, scatter.cfg and scatter.h5 | mesh.cfg and mesh.h5}, K = 1..SEEDS, one file per step
+# and seed (make -j runs seeds in parallel; an interrupted study resumes: demrun continues from its
+# checkpoint). point.cfg holds the point's tool options, scatter.cfg and mesh.cfg its analysis
+# window; each is rewritten only when its options change, so changing a value on the command line
+# remakes exactly the files it touches (a window: the analysis, not the runs). The seed of
+# realisation K is sh pipelines/seed.sh MASTER_SEED STUDY POINT K (a hash, not 1, 2, 3).
 
 PROFILE ?= quick
 PROFILES := $(patsubst pipelines/profile-%.mk,%,$(wildcard pipelines/profile-*.mk))
@@ -60,6 +61,12 @@ different = $(or $(subst x$1,,x$2),$(subst x$2,,x$1))
 cfg_update = $(if $(ACTIVE),$(if $(call different,$(file <$1),$2),$(if $(DRY),$(eval DRY_CHANGED += $1),$(shell mkdir -p $(dir $1))$(file >$1,$2))))
 # a dry run on a fresh tree has no point.cfg yet: leave it out of the plan
 cfg_dep = $(if $(DRY),$(wildcard $1),$1)
+# acfg_update FILE,TOOL,OPTIONS,OUTPUT: the options of an analysis step (its time window) in FILE
+# (scatter.cfg, mesh.cfg beside point.cfg), which OUTPUT depends on: a changed window remakes the
+# analysis and what reads it, not the runs. Under -n / -q a changed one marks OUTPUT out of date. A
+# FILE written for the first time beside an OUTPUT that the same options made
+# (pipelines/same_options.py) takes the OUTPUT's date, so that no output is remade for want of it.
+acfg_update = $(if $(ACTIVE),$(if $(wildcard $1),$(if $(call different,$(file <$1),$2 $3),$(if $(DRY),$(eval .PHONY: $4),$(file >$1,$2 $3))),$(if $(DRY),,$(shell mkdir -p $(dir $1))$(file >$1,$2 $3)$(if $(wildcard $4),$(shell $(PYTHON) pipelines/same_options.py $4 $2 $3 && touch -r $4 $1)))))
 calc = $(shell awk 'BEGIN { printf "%.6g", $1 }')
 
 CHECKPOINT_FLAGS = $(if $(CHECKPOINT_DT),--checkpoint-dt $(CHECKPOINT_DT))
@@ -95,8 +102,10 @@ $(foreach e,$(PSI0_E),$(foreach x,$(PSI0_X),$(eval $(call POINT,psi0,$(call psi0
   --mu $(PSI0_MU) --e $e --t-end $(PSI0_T_END) --frame-dt $(PSI0_FRAME_DT),\
   $(call calc,3.14159265 * $(PSI0_JET)^2 / 4) $(PSI0_LENGTH) $(PSI0_FILL) $(PSI0_MU) $(PSI0_T_END) $(call psi0_zone,$e,$x) $(PSI0_FRAME_DT) 0))))
 PSI0_SCATTER := $(foreach n,$(psi0_POINTS),$(PSI0)/$n/scatter.h5)
-$(PSI0_SCATTER): $(PSI0)/%/scatter.h5: $$(psi0/$$*_TRAJS) | $(STUDY_BUILD)
-	$(RUNNER) $(BIN)/scatter $^ --tmin $(PSI0_TMIN) --tmax $(PSI0_TMAX) -o $@
+PSI0_WINDOW := --tmin $(PSI0_TMIN) --tmax $(PSI0_TMAX)
+$(foreach n,$(psi0_POINTS),$(call acfg_update,$(PSI0)/$n/scatter.cfg,scatter,$(PSI0_WINDOW),$(PSI0)/$n/scatter.h5))
+$(PSI0_SCATTER): $(PSI0)/%/scatter.h5: $$(psi0/$$*_TRAJS) $$(call cfg_dep,$(PSI0)/$$*/scatter.cfg) | $(STUDY_BUILD)
+	$(RUNNER) $(BIN)/scatter $(filter %.h5,$^) $(PSI0_WINDOW) -o $@
 PSI0_FITS := $(foreach e,$(PSI0_E),$(PSI0)/fit-e$e.psi0.h5)
 $(PSI0_FITS): $(PSI0)/fit-e%.psi0.h5: $$(foreach x,$$(PSI0_X),$$(PSI0)/$$(call psi0_name,$$*,$$x)/scatter.h5) | $(STUDY_BUILD)
 	$(BIN)/fitkin psi0 $^ -o $@
@@ -122,8 +131,10 @@ $(foreach l,$(V2_ASPECT),$(eval $(call POINT,v2,l$l,$(V2_SEEDS),\
   --mu $(V2_MU) --e $(V2_E) --t-end $(V2_T_END) --frame-dt $(V2_FRAME_DT),\
   $(V2_AREA) $(V2_LENGTH) $(V2_FILL) $(V2_MU) $(V2_T_END) $(call calc,$(V2_TARGET) / 2 + 5) $(V2_FRAME_DT) 0)))
 V2_SCATTER := $(foreach n,$(v2_POINTS),$(V2)/$n/scatter.h5)
-$(V2_SCATTER): $(V2)/%/scatter.h5: $$(v2/$$*_TRAJS) | $(STUDY_BUILD)
-	$(RUNNER) $(BIN)/scatter $^ --tmin $(V2_TMIN) --tmax $(V2_TMAX) -o $@
+V2_WINDOW := --tmin $(V2_TMIN) --tmax $(V2_TMAX)
+$(foreach n,$(v2_POINTS),$(call acfg_update,$(V2)/$n/scatter.cfg,scatter,$(V2_WINDOW),$(V2)/$n/scatter.h5))
+$(V2_SCATTER): $(V2)/%/scatter.h5: $$(v2/$$*_TRAJS) $$(call cfg_dep,$(V2)/$$*/scatter.cfg) | $(STUDY_BUILD)
+	$(RUNNER) $(BIN)/scatter $(filter %.h5,$^) $(V2_WINDOW) -o $@
 $(V2)/v2.png: $(V2_SCATTER)
 	$(PYTHON) pipelines/plot_studies.py v2 $^ -o $@
 $(V2)/dNdphi.png: $(V2_SCATTER)
@@ -150,10 +161,12 @@ $(foreach mu,$(RHEO_MUS),$(foreach f,$(RHEO_FILLS),$(eval $(call rheo_point,rheo
 $(foreach f,$(STRONG_FILLS),$(eval $(call rheo_point,strong-friction,$(STRONG_MU),$f,$(STRONG_SEEDS))))
 RHEO_MESH := $(foreach n,$(rheology_POINTS),$(RHEO)/$n/mesh.h5)
 STRONG_MESH := $(foreach n,$(strong-friction_POINTS),$(STRONG)/$n/mesh.h5)
-$(RHEO_MESH): $(RHEO)/%/mesh.h5: $$(rheology/$$*_TRAJS) | $(STUDY_BUILD)
-	$(RUNNER) $(BIN)/meshstats $^ --tmin $(RHEO_TMIN) --tmax $(RHEO_TMAX) -o $@
-$(STRONG_MESH): $(STRONG)/%/mesh.h5: $$(strong-friction/$$*_TRAJS) | $(STUDY_BUILD)
-	$(RUNNER) $(BIN)/meshstats $^ --tmin $(RHEO_TMIN) --tmax $(RHEO_TMAX) -o $@
+RHEO_WINDOW := --tmin $(RHEO_TMIN) --tmax $(RHEO_TMAX)
+$(foreach m,$(RHEO_MESH) $(STRONG_MESH),$(call acfg_update,$(m:.h5=.cfg),meshstats,$(RHEO_WINDOW),$m))
+$(RHEO_MESH): $(RHEO)/%/mesh.h5: $$(rheology/$$*_TRAJS) $$(call cfg_dep,$(RHEO)/$$*/mesh.cfg) | $(STUDY_BUILD)
+	$(RUNNER) $(BIN)/meshstats $(filter %.h5,$^) $(RHEO_WINDOW) -o $@
+$(STRONG_MESH): $(STRONG)/%/mesh.h5: $$(strong-friction/$$*_TRAJS) $$(call cfg_dep,$(STRONG)/$$*/mesh.cfg) | $(STUDY_BUILD)
+	$(RUNNER) $(BIN)/meshstats $(filter %.h5,$^) $(RHEO_WINDOW) -o $@
 rheo_meshes = $(foreach f,$(RHEO_FILLS),$(RHEO)/$(call rheo_name,$1,$f)/mesh.h5)
 RHEO_FITKIN := $(foreach mu,$(RHEO_MUS),$(foreach k,eos viscosity yield,$(RHEO)/mu$(mu).$k.h5))
 $(foreach mu,$(RHEO_MUS),$(foreach k,eos viscosity yield,$(eval $(RHEO)/mu$(mu).$k.h5: $(call rheo_meshes,$(mu)) | $(STUDY_BUILD))))
@@ -263,7 +276,7 @@ check-quick: check
 # trajectories and checkpoints stay behind. Refused over PUBLISH_MAX_MB (default 30) in all.
 PUBLISH_DIR    ?= results/$(PROFILE)
 PUBLISH_MAX_MB ?= 30
-PUBLISH_FILES   = -name '*.tsv' -o -name '*.png' -o -name '*.md' -o -name 'point.cfg' -o -name 'traj-*.time' \
+PUBLISH_FILES   = -name '*.tsv' -o -name '*.png' -o -name '*.md' -o -name '*.cfg' -o -name 'traj-*.time' \
                   -o \( -name '*.h5' ! -name 'traj-*' ! -name 'jet-*' ! -name 'wall*.h5' ! -name '.*' \)
 .PHONY: publish
 publish:

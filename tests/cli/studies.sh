@@ -58,6 +58,31 @@ mk PSI0_LENGTH=7 -q "$PT/scatter.h5" >/dev/null 2>&1 && ok || bad "same paramete
 mk PSI0_LENGTH=7 "$PT/scatter.h5" >/dev/null 2>&1
 [ "$(stat -c %Y "$PT/point.cfg")" = "$after" ] && ok || bad "point.cfg rewritten with the same parameters"
 
+# a changed analysis window remakes the analysis (scatter.cfg changes), not the runs; make -q and
+# make -n say so first
+tmin_of() { "$py" -c "import h5py; print(h5py.File('$PT/scatter.h5')['parameters/scatter'].attrs['tmin'])"; }
+traj_date=$(stat -c %Y "$PT/traj-1.h5")
+mk PSI0_LENGTH=7 PSI0_TMIN=2 -q "$PT/scatter.h5" >/dev/null 2>&1; [ $? = 1 ] && ok || bad "make -q with a new window: up to date"
+mk PSI0_LENGTH=7 PSI0_TMIN=2 -n "$PT/scatter.h5" >plan3.txt 2>&1
+grep -q "scatter .*--tmin 2 " plan3.txt && ! grep -q "run_demrun\|jetgen" plan3.txt \
+  && ok || { bad "make -n with a new window: not the analysis alone"; cat plan3.txt; }
+grep -q -- "--tmin 1 " "$PT/scatter.cfg" && ok || bad "make -n rewrote scatter.cfg"
+sleep 1
+mk PSI0_LENGTH=7 PSI0_TMIN=2 "$PT/scatter.h5" >run3.txt 2>&1 && ok || { bad "rerun with PSI0_TMIN=2 failed"; tail run3.txt; }
+[ "$(tmin_of)" = 2.0 ] && [ "$(stat -c %Y "$PT/traj-1.h5")" = "$traj_date" ] \
+  && ok || bad "after PSI0_TMIN=2: scatter tmin $(tmin_of), or the runs were remade"
+# a point analysed before it had scatter.cfg: the file is written with the output's date when
+# the output was made with the same window (nothing remade), and remakes it otherwise
+scatter_date=$(stat -c %Y "$PT/scatter.h5")
+rm "$PT/scatter.cfg"
+mk PSI0_LENGTH=7 PSI0_TMIN=2 "$PT/scatter.h5" >/dev/null 2>&1
+[ "$(stat -c %Y "$PT/scatter.h5")" = "$scatter_date" ] && [ "$(stat -c %Y "$PT/scatter.cfg")" = "$scatter_date" ] \
+  && ok || bad "a new scatter.cfg with the output's window remade the output, or has another date"
+rm "$PT/scatter.cfg"
+sleep 1
+mk PSI0_LENGTH=7 PSI0_TMIN=3 "$PT/scatter.h5" >/dev/null 2>&1
+[ "$(tmin_of)" = 3.0 ] && ok || bad "a new scatter.cfg with another window than the output's: not remade (tmin $(tmin_of))"
+
 # the XDMF sidecar: every HDF reference resolves, with the declared dimensions and one hyperslab per frame
 cp "$src/testdata/golden/traj_tiny.h5" traj.h5
 "$py" "$src/pipelines/xdmf.py" traj.h5 2>/dev/null && ok || bad "xdmf.py traj_tiny.h5 failed"
