@@ -12,6 +12,9 @@
 # cost within 25 %); then each scene's work per step (demrun's closing line: awake grains,
 # listed pairs, pairs in contact) and the wall time per step over each, which tells a scene that
 # does more work per grain from one that does the same work more slowly.
+# Each run keeps a checkpoint (written on SIGINT or SIGTERM): the script run again with the same
+# WORK resumes the interrupted run, adding the wall times of its parts (its peak memory is theirs;
+# its work per step, the last part's).
 # Not part of ctest (the million takes about 1.5 h on two cores of a 2-core EPYC). Environment: BIN (build/bin), THREADS (1),
 # T_END (500), FRAME_DT (50), WORK (scratch folder: jet and wall files there are reused; each
 # run's log stays there), STANDARD (1: also run the standard scene; 0 skips it), D_JET, LENGTH,
@@ -31,12 +34,24 @@ scene() {  # NAME D_JET LENGTH D_TAR
 }
 declare -A rate
 run() {  # NAME T_END: one row of the table
-  local name=$1
-  /usr/bin/time -f "%e %M" -o "$name-time.txt" "$BIN/demrun" --jet "$name-jet.h5" --wall "$name-wall.h5" \
-    --dt 0.002 --t-end "$2" --threads "$THREADS" --frame-dt "$FRAME_DT" --float32 --progress log \
-    -o "$name-traj.h5" 2> "$name-log.txt" || die "demrun ($name) failed: $(tail -1 "$name-log.txt")"
+  local name=$1 ck="$1-traj.ckpt.h5" status=0
+  if [ -f "$ck" ]; then  # an interrupted run: its parts' wall times add up, its peak is theirs
+    echo "million: resuming $name from $ck" >&2
+    /usr/bin/time -a -f "%e %M" -o "$name-time.txt" "$BIN/demrun" --resume "$ck" --checkpoint "$ck" \
+      --threads "$THREADS" --progress log -o "$name-traj.h5" 2>> "$name-log.txt" || status=$?
+  else
+    rm -f "$name-time.txt"
+    /usr/bin/time -a -f "%e %M" -o "$name-time.txt" "$BIN/demrun" --jet "$name-jet.h5" --wall "$name-wall.h5" \
+      --dt 0.002 --t-end "$2" --threads "$THREADS" --frame-dt "$FRAME_DT" --float32 --progress log \
+      --checkpoint "$ck" -o "$name-traj.h5" 2> "$name-log.txt" || status=$?
+  fi
+  if [ "$status" != 0 ]; then
+    [ -f "$ck" ] && die "the $name run stopped, checkpoint in $WORK/$ck: WORK=$WORK bash $0 resumes it"
+    die "demrun ($name) failed: $(tail -1 "$name-log.txt")"
+  fi
+  rm -f "$ck"
   local wall mem
-  read -r wall mem < "$name-time.txt"
+  read -r wall mem < <(awk '/^[0-9.]+ [0-9]+$/ { w += $1; if ($2 > m) m = $2 } END { print w, m }' "$name-time.txt")
   $PY - "$name" "$wall" "$mem" <<'PY'
 import sys, h5py, numpy as np
 name, wall, mem = sys.argv[1], float(sys.argv[2]), float(sys.argv[3])  # s, KiB
@@ -64,12 +79,14 @@ run million "$T_END"
 echo "work per step, and the wall time per step over it:"
 for name in standard million; do
   [ -e "$name-rate.txt" ] || continue
-  $PY - "$name" "$(cut -d' ' -f3 "$name-rate.txt")" "$(grep -o "work per step: .*" "$name-log.txt")" <<'PY'
+  $PY - "$name" "$(cut -d' ' -f3 "$name-rate.txt")" "$(grep -o "work per step: .*" "$name-log.txt" | tail -1)" \
+    "$(grep -c "work per step: " "$name-log.txt")" <<'PY'
 import re, sys
-name, per_step, line = sys.argv[1], float(sys.argv[2]), sys.argv[3]
+name, per_step, line, parts = sys.argv[1], float(sys.argv[2]), sys.argv[3], int(sys.argv[4])
 g, l, c = map(float, re.search(r"(\d+) awake grains, (\d+) listed pairs, (\d+) pairs in contact", line).groups())
 print(f"{name:<10} {g:>9.0f} awake grains {l:>10.0f} listed pairs {c:>9.0f} in contact ({c / g:.2f} per grain);"
-      f" ns per awake grain {1e9 * per_step / g:.1f}, per listed pair {1e9 * per_step / l:.1f}, per contact {1e9 * per_step / c:.1f}")
+      f" ns per awake grain {1e9 * per_step / g:.1f}, per listed pair {1e9 * per_step / l:.1f}, per contact {1e9 * per_step / c:.1f}"
+      + (f" (resumed: the work of the last of its {parts} parts, the time of all)" if parts > 1 else ""))
 PY
 done
 read -r r_m kib_m _ < million-rate.txt
