@@ -58,5 +58,5 @@ STRONG_FILLS  ?= $(RHEO_FILLS)
 STRONG_SEEDS  ?= $(RHEO_SEEDS)
 
 # grain-steps per CPU second in pipelines/studies_cost.py's model (see profile-quick.mk)
-COST_RATE_FRICTIONAL   ?= 2e7
-COST_RATE_FRICTIONLESS ?= 3e7
+COST_RATE_FRICTIONAL   ?= 6e7
+COST_RATE_FRICTIONLESS ?= 1e8

@@ -58,11 +58,7 @@ STRONG_FILLS  ?= 0.30 0.90
 STRONG_SEEDS  ?= 2
 
 # the cost estimate printed before a study starts: grain-steps per CPU second of one demrun thread
-# in pipelines/studies_cost.py's model (which counts the whole incoming jet as in flight). Measured
-# here, 2026-12-14, with demrun at main dd92c1e (the incoming crystal sleeps): 1.6e7 for the dense
-# frictional rheology run, 2.5e7 to 3e7 for psi0 and v2, 4e7 for a dilute frictionless jet; again
-# 2026-12-23 (one run each, user + system time, on a shared machine): 2.4e7 for the dense frictional
-# rheology run, 2.7e7 to 2.8e7 for psi0 (X = 2) and v2 (l = 2), 2e7 for the dilute frictionless one
-# (0.5 s of CPU, start-up included). The estimate's wall time on WORKERS=N workers uses the same rates
-COST_RATE_FRICTIONAL   ?= 2e7
-COST_RATE_FRICTIONLESS ?= 3e7
+# in pipelines/studies_cost.py's model, frictional and frictionless runs; the estimate's wall time on
+# WORKERS=N workers uses the same rates. Measured on paper-size runs: docs/STUDIES.md, "Cost".
+COST_RATE_FRICTIONAL   ?= 6e7
+COST_RATE_FRICTIONLESS ?= 1e8
