@@ -69,35 +69,47 @@ FD_SCATTER := $(foreach D,$(FD_TARGETS),$(FD)/traj-D$(D).scatter.h5)
 FD_PNG     := $(FD)/fit.psi0.png $(FD)/mesh.eos.png $(FD)/mesh.viscosity.png $(FD)/mesh.yield.png \
               $(FD)/traj-D$(FD_MESH_TAR).scatter.png $(FD)/all.scatter.png $(FD)/kinetic.theory.png
 
-$(FD)/jet.h5: | build
-	@mkdir -p $(@D)
-	$(BIN)/jetgen --diameter $(FD_JET) --length $(FD_LENGTH) --fill $(FD_FILL) --seed $(FD_SEED) -o $@
+# the steps read the FD_* values through options files (pipelines/options.mk): a changed value
+# remakes the steps it touches
+FD_ACTIVE  := $(filter fitkin-demo $(FD)/%,$(MAKECMDGOALS))
+FD_JETGEN  := --diameter $(FD_JET) --length $(FD_LENGTH) --fill $(FD_FILL) --seed $(FD_SEED)
+FD_DEMRUN  := --mu $(FD_MU) --t-end $(FD_T_END) --virial
+FD_WINDOW  := --tmin $(FD_TMIN) --tmax $(FD_TMAX)
+$(call options_file,$(FD)/jet.cfg,jetgen $(FD_JETGEN),$(FD_ACTIVE))
+$(call options_file,$(FD)/run.cfg,demrun $(FD_DEMRUN),$(FD_ACTIVE))
+$(call options_file,$(FD)/scatter.cfg,scatter --tmin $(FD_TMIN) --tmax $(FD_T_END),$(FD_ACTIVE))
+$(call options_file,$(FD)/targets.cfg,targets $(FD_TARGETS),$(FD_ACTIVE))
+$(call options_file,$(FD)/mesh.cfg,meshstats $(FD_WINDOW) on D$(FD_MESH_TAR),$(FD_ACTIVE))
+$(call options_file,$(FD)/theory.cfg,theory --phi $(FD_PHI) on D$(FD_MESH_TAR),$(FD_ACTIVE))
+
+$(FD)/jet.h5: $(FD)/jet.cfg | build
+	$(BIN)/jetgen $(FD_JETGEN) -o $@
 
 # static pattern rules: only these files (a plain pattern would also match traj-D9.scatter.h5)
 $(FD_WALLS): $(FD)/wall-D%.h5: | build
 	@mkdir -p $(@D)
 	$(BIN)/wallgen --diameter $* -o $@
 
-$(FD_TRAJS): $(FD)/traj-D%.h5: $(FD)/jet.h5 $(FD)/wall-D%.h5
-	$(BIN)/demrun --jet $< --wall $(FD)/wall-D$*.h5 --mu $(FD_MU) --t-end $(FD_T_END) --virial \
-	  --progress none -o $@
+$(FD_TRAJS): $(FD)/traj-D%.h5: $(FD)/jet.h5 $(FD)/wall-D%.h5 $(FD)/run.cfg
+	$(BIN)/demrun --jet $< --wall $(FD)/wall-D$*.h5 $(FD_DEMRUN) --progress none -o $@
 
 $(FD)/%.scatter.h5: SCATTER_FLAGS = --tmin $(FD_TMIN) --tmax $(FD_T_END)
+$(FD_SCATTER): $(FD)/scatter.cfg
 
-$(FD)/fit.psi0.h5: $(FD_SCATTER) | build
-	$(BIN)/fitkin psi0 $^ -o $@
+$(FD)/fit.psi0.h5: $(FD_SCATTER) $(FD)/targets.cfg | build
+	$(BIN)/fitkin psi0 $(filter %.h5,$^) -o $@
 
-$(FD)/mesh.h5: $(FD)/traj-D$(FD_MESH_TAR).h5
-	$(BIN)/meshstats $< --tmin $(FD_TMIN) --tmax $(FD_TMAX) -o $@
+$(FD)/mesh.h5: $(FD)/traj-D$(FD_MESH_TAR).h5 $(FD)/mesh.cfg
+	$(BIN)/meshstats $< $(FD_WINDOW) -o $@
 
 # all targets' scatter distributions on one figure
-$(FD)/all.scatter.png: $(FD_SCATTER)
-	$(PYTHON) pipelines/plot_scatter.py $^ -o $@
+$(FD)/all.scatter.png: $(FD_SCATTER) $(FD)/targets.cfg
+	$(PYTHON) pipelines/plot_scatter.py $(filter %.h5,$^) -o $@
 
 # the theory table at the runs' e_bar(e, mu), e and mu read from the trajectory behind the mesh
 FD_E_MU = $(PYTHON) -c "import h5py; a = h5py.File('$(FD)/traj-D$(FD_MESH_TAR).h5')['parameters/demrun'].attrs; \
   print(a['e'], a['mu'])"
-$(FD)/kinetic.theory.tsv: $(FD)/traj-D$(FD_MESH_TAR).h5
+$(FD)/kinetic.theory.tsv: $(FD)/traj-D$(FD_MESH_TAR).h5 $(FD)/theory.cfg
 	set -- $$($(FD_E_MU)) && e=$$($(BIN)/fitkin ebar --e $$1 --mu $$2) && \
 	  $(BIN)/fitkin theory --e $$e --phi $(FD_PHI) > $@.tmp && mv $@.tmp $@
 $(FD)/kinetic.theory.png: $(FD)/kinetic.theory.tsv

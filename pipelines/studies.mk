@@ -50,13 +50,12 @@ endif
 .SECONDEXPANSION:
 
 # Parameters are written to point.cfg and the cost printed only when a study is asked for (not
-# for `make test`), and never under -n / -q (a dry run changes no file).
-DRY := $(if $(findstring n,$(firstword -$(MAKEFLAGS)))$(findstring q,$(firstword -$(MAKEFLAGS))),yes)
+# for `make test`), and never under -n / -q (a dry run changes no file: DRY, pipelines/options.mk,
+# which also defines `different`).
 ACTIVE := $(if $(MAKECMDGOALS),$(filter $(STUDY_TARGETS) $(P)/%,$(MAKECMDGOALS)),yes)
 
 NUMBERS := $(shell seq 1 1000)
 seeds = $(wordlist 1,$1,$(NUMBERS))
-different = $(or $(subst x$1,,x$2),$(subst x$2,,x$1))
 # cfg_update FILE,TEXT: write TEXT to FILE where it differs (the file's date then remakes the point)
 cfg_update = $(if $(ACTIVE),$(if $(call different,$(file <$1),$2),$(if $(DRY),$(eval DRY_CHANGED += $1),$(shell mkdir -p $(dir $1))$(file >$1,$2))))
 # a dry run on a fresh tree has no point.cfg yet: leave it out of the plan

@@ -37,6 +37,7 @@ granjet_cli_test("contract" contract)                    # every tool's exit cod
 granjet_cli_test("analysis contract" analysis_contract)  # scatter and fitkin
 granjet_cli_test("demrun" demrun)                        # refusals, restart, threads, --virial-wall
 granjet_cli_test("studies" studies)                      # a small study through Makefile.runs
+granjet_cli_test("demo options" demo_options)            # changed make variables remake what they touch
 granjet_cli_test("faults" faults)          # SIGTERM/SIGINT/SIGKILL during demrun, RLIMIT_FSIZE
 granjet_cli_test("outputs" outputs)        # outputs naming inputs or each other, missing folders
 granjet_cli_test("full disk" fulldisk)     # a full tmpfs under the checkpoint (root, else skipped)
