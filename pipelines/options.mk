@@ -12,8 +12,10 @@
 
 # -n or -q: a dry run, which changes no file
 DRY := $(if $(findstring n,$(firstword -$(MAKEFLAGS)))$(findstring q,$(firstword -$(MAKEFLAGS))),yes)
-# whether two texts differ (empty when they are the same)
-different = $(or $(subst x$1,,x$2),$(subst x$2,,x$1))
+# whether two texts differ, blanks aside (empty when they are the same word for word): GNU make
+# 4.3's $(file <FILE) keeps the file's last newline now and then, depending on what was expanded
+# before, so that an exact comparison would see a change where there is none
+different = $(or $(subst x$(strip $1),,x$(strip $2)),$(subst x$(strip $2),,x$(strip $1)))
 options_file = $(if $3,$(if $(call different,$(file <$1),$2),$(if $(DRY),$(eval .PHONY: $1),$(shell mkdir -p $(dir $1))$(file >$1,$2)))$(eval $(call options_rule,$1,$2)))
 define options_rule
 $1:

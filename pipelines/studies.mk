@@ -105,17 +105,20 @@ PSI0_WINDOW := --tmin $(PSI0_TMIN) --tmax $(PSI0_TMAX)
 $(foreach n,$(psi0_POINTS),$(call acfg_update,$(PSI0)/$n/scatter.cfg,scatter,$(PSI0_WINDOW),$(PSI0)/$n/scatter.h5))
 $(PSI0_SCATTER): $(PSI0)/%/scatter.h5: $$(psi0/$$*_TRAJS) $$(call cfg_dep,$(PSI0)/$$*/scatter.cfg) | $(STUDY_BUILD)
 	$(RUNNER) $(BIN)/scatter $(filter %.h5,$^) $(PSI0_WINDOW) -o $@
+# each study's points (their names) in its points.cfg: a changed list (PSI0_X, RHEO_FILLS, ...)
+# remakes the fits, tables and figures over them, which their inputs' dates alone would not
+$(call options_file,$(PSI0)/points.cfg,$(psi0_POINTS),$(ACTIVE))
 PSI0_FITS := $(foreach e,$(PSI0_E),$(PSI0)/fit-e$e.psi0.h5)
-$(PSI0_FITS): $(PSI0)/fit-e%.psi0.h5: $$(foreach x,$$(PSI0_X),$$(PSI0)/$$(call psi0_name,$$*,$$x)/scatter.h5) | $(STUDY_BUILD)
-	$(BIN)/fitkin psi0 $^ -o $@
-$(PSI0)/psi0.png: $(PSI0_FITS)
-	$(PYTHON) pipelines/plot_fitkin.py psi0 $^ $(foreach e,$(PSI0_E),--label 'e = $e') -o $@
-$(PSI0)/scatter-e%.png: $$(foreach x,$$(PSI0_X),$$(PSI0)/$$(call psi0_name,$$*,$$x)/scatter.h5)
-	$(PYTHON) pipelines/plot_scatter.py $^ -o $@
-$(PSI0)/psi0.tsv: $(PSI0_SCATTER) $(PSI0_FITS)
+$(PSI0_FITS): $(PSI0)/fit-e%.psi0.h5: $$(foreach x,$$(PSI0_X),$$(PSI0)/$$(call psi0_name,$$*,$$x)/scatter.h5) $(PSI0)/points.cfg | $(STUDY_BUILD)
+	$(BIN)/fitkin psi0 $(filter %.h5,$^) -o $@
+$(PSI0)/psi0.png: $(PSI0_FITS) $(PSI0)/points.cfg
+	$(PYTHON) pipelines/plot_fitkin.py psi0 $(filter %.h5,$^) $(foreach e,$(PSI0_E),--label 'e = $e') -o $@
+$(PSI0)/scatter-e%.png: $$(foreach x,$$(PSI0_X),$$(PSI0)/$$(call psi0_name,$$*,$$x)/scatter.h5) $(PSI0)/points.cfg
+	$(PYTHON) pipelines/plot_scatter.py $(filter %.h5,$^) -o $@
+$(PSI0)/psi0.tsv: $(PSI0_SCATTER) $(PSI0_FITS) $(PSI0)/points.cfg
 	$(PYTHON) pipelines/studies_tables.py psi0 $(PSI0_SCATTER) -o $@
-$(PSI0)/psi0-fit.tsv: $(PSI0_FITS)
-	$(PYTHON) pipelines/studies_tables.py psi0-fit $^ -o $@
+$(PSI0)/psi0-fit.tsv: $(PSI0_FITS) $(PSI0)/points.cfg
+	$(PYTHON) pipelines/studies_tables.py psi0-fit $(filter %.h5,$^) -o $@
 PSI0_OUT := $(PSI0)/psi0.png $(PSI0)/psi0.tsv $(PSI0)/psi0-fit.tsv $(foreach e,$(PSI0_E),$(PSI0)/scatter-e$e.png)
 
 # --- 2. v2(eps) ----------------------------------------------------------------------------------------
@@ -134,12 +137,13 @@ V2_WINDOW := --tmin $(V2_TMIN) --tmax $(V2_TMAX)
 $(foreach n,$(v2_POINTS),$(call acfg_update,$(V2)/$n/scatter.cfg,scatter,$(V2_WINDOW),$(V2)/$n/scatter.h5))
 $(V2_SCATTER): $(V2)/%/scatter.h5: $$(v2/$$*_TRAJS) $$(call cfg_dep,$(V2)/$$*/scatter.cfg) | $(STUDY_BUILD)
 	$(RUNNER) $(BIN)/scatter $(filter %.h5,$^) $(V2_WINDOW) -o $@
-$(V2)/v2.png: $(V2_SCATTER)
-	$(PYTHON) pipelines/plot_studies.py v2 $^ -o $@
-$(V2)/dNdphi.png: $(V2_SCATTER)
-	$(PYTHON) pipelines/plot_scatter.py $^ -o $@
-$(V2)/v2.tsv: $(V2_SCATTER)
-	$(PYTHON) pipelines/studies_tables.py v2 $^ -o $@
+$(call options_file,$(V2)/points.cfg,$(v2_POINTS),$(ACTIVE))
+$(V2)/v2.png: $(V2_SCATTER) $(V2)/points.cfg
+	$(PYTHON) pipelines/plot_studies.py v2 $(filter %.h5,$^) -o $@
+$(V2)/dNdphi.png: $(V2_SCATTER) $(V2)/points.cfg
+	$(PYTHON) pipelines/plot_scatter.py $(filter %.h5,$^) -o $@
+$(V2)/v2.tsv: $(V2_SCATTER) $(V2)/points.cfg
+	$(PYTHON) pipelines/studies_tables.py v2 $(filter %.h5,$^) -o $@
 V2_OUT := $(V2)/v2.png $(V2)/dNdphi.png $(V2)/v2.tsv
 
 # --- 3. rheology near the target, and 4. strong friction ------------------------------------------------
@@ -166,39 +170,42 @@ $(RHEO_MESH): $(RHEO)/%/mesh.h5: $$(rheology/$$*_TRAJS) $$(call cfg_dep,$(RHEO)/
 	$(RUNNER) $(BIN)/meshstats $(filter %.h5,$^) $(RHEO_WINDOW) -o $@
 $(STRONG_MESH): $(STRONG)/%/mesh.h5: $$(strong-friction/$$*_TRAJS) $$(call cfg_dep,$(STRONG)/$$*/mesh.cfg) | $(STUDY_BUILD)
 	$(RUNNER) $(BIN)/meshstats $(filter %.h5,$^) $(RHEO_WINDOW) -o $@
+$(call options_file,$(RHEO)/points.cfg,$(rheology_POINTS),$(ACTIVE))
+$(call options_file,$(STRONG)/points.cfg,$(strong-friction_POINTS),$(ACTIVE))
 rheo_meshes = $(foreach f,$(RHEO_FILLS),$(RHEO)/$(call rheo_name,$1,$f)/mesh.h5)
 RHEO_FITKIN := $(foreach mu,$(RHEO_MUS),$(foreach k,eos viscosity yield,$(RHEO)/mu$(mu).$k.h5))
-$(foreach mu,$(RHEO_MUS),$(foreach k,eos viscosity yield,$(eval $(RHEO)/mu$(mu).$k.h5: $(call rheo_meshes,$(mu)) | $(STUDY_BUILD))))
+$(foreach mu,$(RHEO_MUS),$(foreach k,eos viscosity yield,$(eval $(RHEO)/mu$(mu).$k.h5: $(call rheo_meshes,$(mu)) $(RHEO)/points.cfg | $(STUDY_BUILD))))
 $(RHEO_FITKIN):
 	$(BIN)/fitkin $(subst .,,$(suffix $(basename $@))) $(filter %.h5,$^) -o $@
 # the eos, viscosity and yield figures come from pipelines/analysis.mk's %.eos.png ... rules
 RHEO_PNG := $(foreach f,stress ratio vdf fields,$(RHEO)/$f.png) $(RHEO_FITKIN:.h5=.png)
-$(foreach f,stress ratio vdf fields,$(RHEO)/$f.png): $(RHEO)/%.png: $(RHEO_MESH)
-	$(PYTHON) pipelines/plot_studies.py $* $^ -o $@
-$(RHEO)/flatness.tsv: $(RHEO_MESH)
-	$(PYTHON) pipelines/studies_tables.py flatness $^ -o $@
-$(RHEO)/yield.tsv: $(filter %.yield.h5,$(RHEO_FITKIN))
-	$(PYTHON) pipelines/studies_tables.py yield $^ -o $@
-$(RHEO)/viscosity.tsv: $(filter %.viscosity.h5,$(RHEO_FITKIN))
-	$(PYTHON) pipelines/studies_tables.py viscosity $^ -o $@
+$(foreach f,stress ratio vdf fields,$(RHEO)/$f.png): $(RHEO)/%.png: $(RHEO_MESH) $(RHEO)/points.cfg
+	$(PYTHON) pipelines/plot_studies.py $* $(filter %.h5,$^) -o $@
+$(RHEO)/flatness.tsv: $(RHEO_MESH) $(RHEO)/points.cfg
+	$(PYTHON) pipelines/studies_tables.py flatness $(filter %.h5,$^) -o $@
+$(RHEO)/yield.tsv: $(filter %.yield.h5,$(RHEO_FITKIN)) $(RHEO)/points.cfg
+	$(PYTHON) pipelines/studies_tables.py yield $(filter %.h5,$^) -o $@
+$(RHEO)/viscosity.tsv: $(filter %.viscosity.h5,$(RHEO_FITKIN)) $(RHEO)/points.cfg
+	$(PYTHON) pipelines/studies_tables.py viscosity $(filter %.h5,$^) -o $@
 RHEO_OUT := $(RHEO_PNG) $(RHEO)/flatness.tsv $(RHEO)/yield.tsv $(RHEO)/viscosity.tsv
 
-$(STRONG)/strong.png: $(STRONG_MESH)
-	$(PYTHON) pipelines/plot_studies.py strong $^ -o $@
-$(STRONG)/strong.tsv: $(STRONG_MESH)
-	$(PYTHON) pipelines/studies_tables.py flatness $^ -o $@
+$(STRONG)/strong.png: $(STRONG_MESH) $(STRONG)/points.cfg
+	$(PYTHON) pipelines/plot_studies.py strong $(filter %.h5,$^) -o $@
+$(STRONG)/strong.tsv: $(STRONG_MESH) $(STRONG)/points.cfg
+	$(PYTHON) pipelines/studies_tables.py flatness $(filter %.h5,$^) -o $@
 STRONG_OUT := $(STRONG)/strong.png $(STRONG)/strong.tsv
 
 # flatness and R/T_g against phi for mu = 0, 0.2 (rheology) and 1.0 (strong friction)
-$(P)/friction.png: $(RHEO_MESH) $(STRONG_MESH)
-	$(PYTHON) pipelines/plot_studies.py strong $^ -o $@
+$(P)/friction.png: $(RHEO_MESH) $(STRONG_MESH) $(RHEO)/points.cfg $(STRONG)/points.cfg
+	$(PYTHON) pipelines/plot_studies.py strong $(filter %.h5,$^) -o $@
 
 # --- 5. snapshot: the frame nearest the middle of the window, of the first seed at the densest fill
 SNAP_MU   ?= $(firstword $(RHEO_MUS))
 SNAP_FILL ?= $(lastword $(RHEO_FILLS))
 SNAP_TIME ?= $(call calc,($(RHEO_TMIN) + $(RHEO_TMAX)) / 2)
 SNAP_TRAJ := $(RHEO)/$(call rheo_name,$(SNAP_MU),$(SNAP_FILL))/traj-1.h5
-$(P)/snapshot.png: $(SNAP_TRAJ)
+$(call options_file,$(P)/snapshot.cfg,snapshot $(SNAP_TRAJ) --time $(SNAP_TIME),$(ACTIVE))
+$(P)/snapshot.png: $(SNAP_TRAJ) $(P)/snapshot.cfg
 	$(PYTHON) pipelines/plot_scene.py $< --time $(SNAP_TIME) -o $@
 
 # --- the study targets, the report, the checks ----------------------------------------------------------

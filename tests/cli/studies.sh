@@ -83,6 +83,16 @@ sleep 1
 mk PSI0_LENGTH=7 PSI0_TMIN=3 "$PT/scatter.h5" >/dev/null 2>&1
 [ "$(tmin_of)" = 3.0 ] && ok || bad "a new scatter.cfg with another window than the output's: not remade (tmin $(tmin_of))"
 
+# a shorter list of points remakes the table over them (points.cfg), though its remaining inputs
+# are older than it: the v2 table over two aspect ratios, then over one
+V2T=$R/quick/v2/v2.tsv
+v2mk() { mk V2_SEEDS=1 V2_LENGTH=6 V2_T_END=14 V2_TMIN=1 V2_TMAX=14 V2_FRAME_DT=2 "$@"; }
+rows() { grep -vc "^aspect\|^#" "$V2T"; }
+v2mk V2_ASPECT="1 2" "$V2T" >v2.txt 2>&1 && [ "$(rows)" = 2 ] && ok || { bad "v2.tsv over two points: $(rows) rows"; tail v2.txt; }
+sleep 1
+v2mk V2_ASPECT=1 -q "$V2T"; [ $? = 1 ] && ok || bad "make -q with one point fewer: up to date"
+v2mk V2_ASPECT=1 "$V2T" >/dev/null 2>&1 && [ "$(rows)" = 1 ] && ok || bad "v2.tsv over one point: $(rows) rows"
+
 # the XDMF sidecar: every HDF reference resolves, with the declared dimensions and one hyperslab per frame
 cp "$src/testdata/golden/traj_tiny.h5" traj.h5
 "$py" "$src/pipelines/xdmf.py" traj.h5 2>/dev/null && ok || bad "xdmf.py traj_tiny.h5 failed"
