@@ -13,11 +13,16 @@ ACCURACY_TOL   ?= 0.01
 
 .PHONY: accuracy clean-accuracy
 
+# the two values through options files (pipelines/options.mk): a changed one remakes its step
+AC_ACTIVE := $(filter accuracy $(AC)/%,$(MAKECMDGOALS))
+$(call options_file,$(AC)/sweep.cfg,accuracy.py $(ACCURACY_FLAGS),$(AC_ACTIVE))
+$(call options_file,$(AC)/plot.cfg,plot_accuracy.py --tol $(ACCURACY_TOL),$(AC_ACTIVE))
+
 # the driver writes meta.tsv, then accuracy.tsv last: the table exists only for a finished sweep
-$(AC)/accuracy.tsv: bench/accuracy.py | build
+$(AC)/accuracy.tsv: bench/accuracy.py $(AC)/sweep.cfg | build
 	$(PYTHON) bench/accuracy.py --bin $(BIN) --out $(AC) $(ACCURACY_FLAGS)
 
-$(AC)/accuracy.png: $(AC)/accuracy.tsv pipelines/plot_accuracy.py
+$(AC)/accuracy.png: $(AC)/accuracy.tsv pipelines/plot_accuracy.py $(AC)/plot.cfg
 	$(PYTHON) pipelines/plot_accuracy.py $< --meta $(AC)/meta.tsv --tol $(ACCURACY_TOL) \
 	  --summary $(AC)/summary.md -o $@
 
