@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # A finished study is up to date: after `make all` on a tiny profile, `make -q all` is true and a
-# second make does nothing (the report and settings.txt keep their dates); a changed value makes
-# only the report stale, and -q / -n write nothing. The build step is a stamp, remade only when a
+# second make does nothing (the report and settings.txt keep their dates); a changed value that no
+# output reads makes only the report stale, the snapshot's time the snapshot too, and -q / -n write
+# nothing. The build step is a stamp, remade only when a
 # source is newer. RUNNER prefixes demrun, meshstats and scatter and nothing else, and under it
 # demrun is given no --threads (its job step's CPUs); a run through a RUNNER gives the same files.
 # A run stopped by SIGTERM leaves no trajectory under its final name, and make resumes it.
@@ -27,24 +28,31 @@ mk all >again.txt 2>&1 && grep -q "Nothing to be done for 'all'" again.txt && ok
 [ "$(stat -c %Y.%y "$P/report.md")" = "$rep" ] && [ "$(stat -c %Y.%y "$P/settings.txt")" = "$set" ] && ok \
   || bad "second make all rewrote the report or settings.txt"
 
-# a changed value: the report is stale (and nothing else); -q and -n leave settings.txt as it was
-mk -q SNAP_TIME=7 all >/dev/null 2>&1 && bad "SNAP_TIME=7: make -q all still true" || ok
-mk -n SNAP_TIME=7 all >plan.txt 2>/dev/null
+# a changed value that no output reads (the cost estimate's rate): the report is stale and nothing
+# else; -q and -n leave settings.txt as it was
+V=COST_RATE_FRICTIONAL=5e7
+mk -q $V all >/dev/null 2>&1 && bad "$V: make -q all still true" || ok
+mk -n $V all >plan.txt 2>/dev/null
 grep -q "studies_report.py" plan.txt && ! grep -q "demrun\|meshstats\|scatter\|fitkin\|plot_" plan.txt && ok \
-  || { bad "SNAP_TIME=7: make -n all is not the report alone"; cat plan.txt; }
-[ "$(stat -c %Y.%y "$P/settings.txt")" = "$set" ] && ! grep -q "SNAP_TIME = 7" "$P/settings.txt" && ok \
+  || { bad "$V: make -n all is not the report alone"; cat plan.txt; }
+[ "$(stat -c %Y.%y "$P/settings.txt")" = "$set" ] && ! grep -q "COST_RATE_FRICTIONAL = 5e7" "$P/settings.txt" && ok \
   || bad "make -q / -n rewrote settings.txt"
-mk SNAP_TIME=7 all >/dev/null 2>&1 && grep -q "^SNAP_TIME = 7 \[command line\]$" "$P/settings.txt" \
-  && grep -q "SNAP_TIME" "$P/report.md" && ok || bad "SNAP_TIME=7: settings.txt or the report not rewritten"
-mk -q SNAP_TIME=7 all >/dev/null 2>&1 && ok || bad "SNAP_TIME=7 again: not up to date"
+mk $V all >/dev/null 2>&1 && grep -q "^COST_RATE_FRICTIONAL = 5e7 \[command line\]$" "$P/settings.txt" \
+  && grep -q "COST_RATE_FRICTIONAL.*5e7" "$P/report.md" && ok || bad "$V: settings.txt or the report not rewritten"
+mk -q $V all >/dev/null 2>&1 && ok || bad "$V again: not up to date"
+# the snapshot's time: the snapshot and the report, no run
+mk -n $V SNAP_TIME=7 all >plan.txt 2>/dev/null
+grep -q "plot_scene.py .*--time 7 " plan.txt && grep -q "studies_report.py" plan.txt \
+  && ! grep -q "demrun\|meshstats\|scatter \|fitkin\|plot_studies\|plot_fitkin" plan.txt && ok \
+  || { bad "SNAP_TIME=7: make -n all is not the snapshot and the report"; cat plan.txt; }
 
 # the build step: a stamp newer than every source is up to date; an older one rebuilds, nothing more
 mkdir -p b
 touch b/tools.stamp
-mkb RUNS="$work/a" BUILD="$work/b" SNAP_TIME=7 -q all >/dev/null 2>&1 && ok || bad "a fresh build stamp: make -q all false"
+mkb RUNS="$work/a" BUILD="$work/b" $V -q all >/dev/null 2>&1 && ok || bad "a fresh build stamp: make -q all false"
 touch -d 2000-01-01 b/tools.stamp
-mkb RUNS="$work/a" BUILD="$work/b" SNAP_TIME=7 -q all >/dev/null 2>&1 && bad "an old build stamp: make -q all true" || ok
-mkb RUNS="$work/a" BUILD="$work/b" SNAP_TIME=7 -n all >plan.txt 2>/dev/null
+mkb RUNS="$work/a" BUILD="$work/b" $V -q all >/dev/null 2>&1 && bad "an old build stamp: make -q all true" || ok
+mkb RUNS="$work/a" BUILD="$work/b" $V -n all >plan.txt 2>/dev/null
 grep -q "cmake --build $work/b" plan.txt && ! grep -q "run_demrun\|meshstats\|scatter \|fitkin\|plot_" plan.txt && ok \
   || { bad "an old build stamp: the plan is not the build alone"; cat plan.txt; }
 
