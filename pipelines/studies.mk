@@ -56,16 +56,13 @@ ACTIVE := $(if $(MAKECMDGOALS),$(filter $(STUDY_TARGETS) $(P)/%,$(MAKECMDGOALS))
 
 NUMBERS := $(shell seq 1 1000)
 seeds = $(wordlist 1,$1,$(NUMBERS))
-# cfg_update FILE,TEXT: write TEXT to FILE where it differs (the file's date then remakes the point)
-cfg_update = $(if $(ACTIVE),$(if $(call different,$(file <$1),$2),$(if $(DRY),$(eval DRY_CHANGED += $1),$(shell mkdir -p $(dir $1))$(file >$1,$2))))
-# a dry run on a fresh tree has no point.cfg yet: leave it out of the plan
-cfg_dep = $(if $(DRY),$(wildcard $1),$1)
 # acfg_update FILE,TOOL,OPTIONS,OUTPUT: the options of an analysis step (its time window) in FILE
-# (scatter.cfg, mesh.cfg beside point.cfg), which OUTPUT depends on: a changed window remakes the
-# analysis and what reads it, not the runs. Under -n / -q a changed one marks OUTPUT out of date. A
+# (scatter.cfg, mesh.cfg beside point.cfg), which OUTPUT depends on (options_file,
+# pipelines/options.mk): a changed window remakes the analysis and what reads it, not the runs. A
 # FILE written for the first time beside an OUTPUT that the same options made
-# (pipelines/same_options.py) takes the OUTPUT's date, so that no output is remade for want of it.
-acfg_update = $(if $(ACTIVE),$(if $(wildcard $1),$(if $(call different,$(file <$1),$2 $3),$(if $(DRY),$(eval .PHONY: $4),$(file >$1,$2 $3))),$(if $(DRY),,$(shell mkdir -p $(dir $1))$(file >$1,$2 $3)$(if $(wildcard $4),$(shell $(PYTHON) pipelines/same_options.py $4 $2 $3 && touch -r $4 $1)))))
+# (pipelines/same_options.py) takes the OUTPUT's date, so that no output is remade for want of it
+# (make -n, which writes nothing, shows such an output remade all the same).
+acfg_update = $(if $(and $(ACTIVE),$(if $(DRY),,yes),$(if $(wildcard $1),,$(wildcard $4))),$(if $(shell $(PYTHON) pipelines/same_options.py $4 $2 $3 && echo same),$(shell mkdir -p $(dir $1))$(file >$1,$2 $3)$(shell touch -r $4 $1)))$(call options_file,$1,$2 $3,$(ACTIVE))
 calc = $(shell awk 'BEGIN { printf "%.6g", $1 }')
 
 CHECKPOINT_FLAGS = $(if $(CHECKPOINT_DT),--checkpoint-dt $(CHECKPOINT_DT))
@@ -77,14 +74,14 @@ DEMRUN = BIN=$(BIN) PYTHON=$(PYTHON) RUN_FLAGS='$(RUN_FLAGS)' $(RUNNER) sh pipel
 # POINT study,name,seeds,jetgen args,wallgen args,demrun args,cost descriptor: the rules of one point
 # (the cost descriptor is "area length fill mu t_end zone_radius frame_dt virial" for studies_cost.py)
 define POINT
-$(call cfg_update,$(P)/$1/$2/point.cfg,jetgen $4 | wallgen $5 | demrun $6 $(DEMRUN_FLAGS) $(FLOAT32) | master_seed $(MASTER_SEED))
+$(call options_file,$(P)/$1/$2/point.cfg,jetgen $4 | wallgen $5 | demrun $6 $(DEMRUN_FLAGS) $(FLOAT32) | master_seed $(MASTER_SEED),$(ACTIVE))
 $1_POINTS += $2
 $1/$2_TRAJS := $(foreach k,$(call seeds,$3),$(P)/$1/$2/traj-$k.h5)
 ALL_TRAJS += $$($1/$2_TRAJS)
 COST_POINTS += "$1 $2 $3 $7"
-$(foreach k,$(call seeds,$3),$(P)/$1/$2/jet-$k.h5): $(P)/$1/$2/jet-%.h5: $(call cfg_dep,$(P)/$1/$2/point.cfg) | $(STUDY_BUILD)
+$(foreach k,$(call seeds,$3),$(P)/$1/$2/jet-$k.h5): $(P)/$1/$2/jet-%.h5: $(P)/$1/$2/point.cfg | $(STUDY_BUILD)
 	$$(BIN)/jetgen $4 --seed $$$$(sh pipelines/seed.sh $(MASTER_SEED) $1 $2 $$*) -o $$@
-$(P)/$1/$2/wall.h5: $(call cfg_dep,$(P)/$1/$2/point.cfg) | $(STUDY_BUILD)
+$(P)/$1/$2/wall.h5: $(P)/$1/$2/point.cfg | $(STUDY_BUILD)
 	$$(BIN)/wallgen $5 -o $$@
 $$($1/$2_TRAJS): $(P)/$1/$2/traj-%.h5: $(P)/$1/$2/jet-%.h5 $(P)/$1/$2/wall.h5
 	$$(DEMRUN) $$@ $$< $(P)/$1/$2/wall.h5 $6 $$(DEMRUN_FLAGS) $$(FLOAT32)
@@ -103,7 +100,7 @@ $(foreach e,$(PSI0_E),$(foreach x,$(PSI0_X),$(eval $(call POINT,psi0,$(call psi0
 PSI0_SCATTER := $(foreach n,$(psi0_POINTS),$(PSI0)/$n/scatter.h5)
 PSI0_WINDOW := --tmin $(PSI0_TMIN) --tmax $(PSI0_TMAX)
 $(foreach n,$(psi0_POINTS),$(call acfg_update,$(PSI0)/$n/scatter.cfg,scatter,$(PSI0_WINDOW),$(PSI0)/$n/scatter.h5))
-$(PSI0_SCATTER): $(PSI0)/%/scatter.h5: $$(psi0/$$*_TRAJS) $$(call cfg_dep,$(PSI0)/$$*/scatter.cfg) | $(STUDY_BUILD)
+$(PSI0_SCATTER): $(PSI0)/%/scatter.h5: $$(psi0/$$*_TRAJS) $(PSI0)/%/scatter.cfg | $(STUDY_BUILD)
 	$(RUNNER) $(BIN)/scatter $(filter %.h5,$^) $(PSI0_WINDOW) -o $@
 # each study's points (their names) in its points.cfg: a changed list (PSI0_X, RHEO_FILLS, ...)
 # remakes the fits, tables and figures over them, which their inputs' dates alone would not
@@ -135,7 +132,7 @@ $(foreach l,$(V2_ASPECT),$(eval $(call POINT,v2,l$l,$(V2_SEEDS),\
 V2_SCATTER := $(foreach n,$(v2_POINTS),$(V2)/$n/scatter.h5)
 V2_WINDOW := --tmin $(V2_TMIN) --tmax $(V2_TMAX)
 $(foreach n,$(v2_POINTS),$(call acfg_update,$(V2)/$n/scatter.cfg,scatter,$(V2_WINDOW),$(V2)/$n/scatter.h5))
-$(V2_SCATTER): $(V2)/%/scatter.h5: $$(v2/$$*_TRAJS) $$(call cfg_dep,$(V2)/$$*/scatter.cfg) | $(STUDY_BUILD)
+$(V2_SCATTER): $(V2)/%/scatter.h5: $$(v2/$$*_TRAJS) $(V2)/%/scatter.cfg | $(STUDY_BUILD)
 	$(RUNNER) $(BIN)/scatter $(filter %.h5,$^) $(V2_WINDOW) -o $@
 $(call options_file,$(V2)/points.cfg,$(v2_POINTS),$(ACTIVE))
 $(V2)/v2.png: $(V2_SCATTER) $(V2)/points.cfg
@@ -166,9 +163,9 @@ RHEO_MESH := $(foreach n,$(rheology_POINTS),$(RHEO)/$n/mesh.h5)
 STRONG_MESH := $(foreach n,$(strong-friction_POINTS),$(STRONG)/$n/mesh.h5)
 RHEO_WINDOW := --tmin $(RHEO_TMIN) --tmax $(RHEO_TMAX)
 $(foreach m,$(RHEO_MESH) $(STRONG_MESH),$(call acfg_update,$(m:.h5=.cfg),meshstats,$(RHEO_WINDOW),$m))
-$(RHEO_MESH): $(RHEO)/%/mesh.h5: $$(rheology/$$*_TRAJS) $$(call cfg_dep,$(RHEO)/$$*/mesh.cfg) | $(STUDY_BUILD)
+$(RHEO_MESH): $(RHEO)/%/mesh.h5: $$(rheology/$$*_TRAJS) $(RHEO)/%/mesh.cfg | $(STUDY_BUILD)
 	$(RUNNER) $(BIN)/meshstats $(filter %.h5,$^) $(RHEO_WINDOW) -o $@
-$(STRONG_MESH): $(STRONG)/%/mesh.h5: $$(strong-friction/$$*_TRAJS) $$(call cfg_dep,$(STRONG)/$$*/mesh.cfg) | $(STUDY_BUILD)
+$(STRONG_MESH): $(STRONG)/%/mesh.h5: $$(strong-friction/$$*_TRAJS) $(STRONG)/%/mesh.cfg | $(STUDY_BUILD)
 	$(RUNNER) $(BIN)/meshstats $(filter %.h5,$^) $(RHEO_WINDOW) -o $@
 $(call options_file,$(RHEO)/points.cfg,$(rheology_POINTS),$(ACTIVE))
 $(call options_file,$(STRONG)/points.cfg,$(strong-friction_POINTS),$(ACTIVE))
@@ -245,9 +242,6 @@ WORKERS ?=
 COST = $(PYTHON) pipelines/studies_cost.py --profile $(PROFILE) --dir $(P) --make-pid $$PPID $(if $(WORKERS),--workers $(WORKERS)) \
   --rate-frictional $(COST_RATE_FRICTIONAL) --rate-frictionless $(COST_RATE_FRICTIONLESS) --e $(RHEO_E) $(if $(FLOAT32),--float32) \
   --bin $(BIN) --law='$(DEMRUN_FLAGS)'
-ifneq ($(DRY_CHANGED),)
-$(info make -n: the parameters of $(words $(DRY_CHANGED)) points are new or changed (point.cfg): their files would be remade)
-endif
 COST_GOALS := $(filter psi0 v2 rheology strong-friction snapshot friction all check check-quick,$(or $(MAKECMDGOALS),all))
 COST_STUDIES := $(sort $(foreach g,$(COST_GOALS),$(if $(filter all,$g),psi0 v2 rheology strong-friction,\
   $(if $(filter check check-quick,$g),psi0 rheology,$(if $(filter friction,$g),rheology strong-friction,$g)))))
