@@ -241,7 +241,7 @@ $(P)/report.md: $(ALL_OUT) $(P)/settings.txt $(REPORT_TOOLS) pipelines/studies_r
 WORKERS ?=
 COST = $(PYTHON) pipelines/studies_cost.py --profile $(PROFILE) --dir $(P) --make-pid $$PPID $(if $(WORKERS),--workers $(WORKERS)) \
   --rate-frictional $(COST_RATE_FRICTIONAL) --rate-frictionless $(COST_RATE_FRICTIONLESS) --e $(RHEO_E) $(if $(FLOAT32),--float32) \
-  --bin $(BIN) --law='$(DEMRUN_FLAGS)'
+  --bin $(BIN) --law='$(DEMRUN_FLAGS)' $(foreach f,$(filter $(P)/%/point.cfg,$(OPTIONS_CHANGED)),--changed $(f:$(P)/%/point.cfg=%))
 COST_GOALS := $(filter psi0 v2 rheology strong-friction snapshot friction all check check-quick,$(or $(MAKECMDGOALS),all))
 COST_STUDIES := $(sort $(foreach g,$(COST_GOALS),$(if $(filter all,$g),psi0 v2 rheology strong-friction,\
   $(if $(filter check check-quick,$g),psi0 rheology,$(if $(filter friction,$g),rheology strong-friction,$g)))))

@@ -3,8 +3,8 @@
 
 usage: studies_cost.py --profile NAME --dir RUNS/NAME [--study S ...] [--snapshot STUDY/POINT]
                        [--rate-frictional R] [--rate-frictionless R] [--e E] [--jobs N | --make-pid PID]
-                       [--workers N] "STUDY POINT SEEDS AREA LENGTH FILL MU T_END ZONE_RADIUS FRAME_DT
-                       VIRIAL" ...
+                       [--workers N] [--changed STUDY/POINT ...] "STUDY POINT SEEDS AREA LENGTH FILL
+                       MU T_END ZONE_RADIUS FRAME_DT VIRIAL" ...
 
 The model, per demrun run (documented so that the estimate can be checked against the report's
 measured times):
@@ -23,7 +23,9 @@ measured times):
   the virial with --virial; float64 unless the point's frames are float32 - not known here, so
   float64, an upper bound).
 Runs whose trajectory exists, and points whose result (scatter.h5 or mesh.h5) exists, cost nothing:
-the estimate is of what is still to run.
+the estimate is of what is still to run. A point given with --changed STUDY/POINT (its options
+changed: studies.mk passes those whose point.cfg it rewrote or, under -n, would rewrite) has all
+its runs to go, whatever files it holds.
 - wall time on W workers (make's -j, from --jobs or read from the command line of make --make-pid
   and MAKEFLAGS; and --workers, e.g. WORKERS=64 for the 64 CPUs of a Slurm allocation,
   docs/CLUSTER.md): the runs' CPU times shared out longest first, each to the least loaded worker
@@ -166,6 +168,8 @@ def main():
     ap.add_argument("--jobs", type=int, help="make's -j (0: no limit); default: read from --make-pid")
     ap.add_argument("--make-pid", type=int, help="the make whose -j the estimate is for (/proc/PID/cmdline)")
     ap.add_argument("--workers", type=int, help="also the wall time on this many workers (WORKERS=N)")
+    ap.add_argument("--changed", action="append", default=[], metavar="STUDY/POINT",
+                    help="a point whose options changed: its runs are all to go (repeatable)")
     ap.add_argument("points", nargs="*")
     args = ap.parse_args()
     if args.bin and not all(os.access(os.path.join(args.bin, t), os.X_OK) for t in ("jetgen", "wallgen", "demrun")):
@@ -189,7 +193,8 @@ def main():
             continue
         ks = range(1, seeds + 1) if study in wanted else range(1, 2)
         result = os.path.join(args.dir, study, point, "mesh.h5" if virial else "scatter.h5")
-        done = study in wanted and os.path.exists(result)
+        changed = key in args.changed
+        done = study in wanted and os.path.exists(result) and not changed
         n = fill * math.sqrt(2) * area * length
         gs = n / dt * in_flight_integral(t_end, length, zone)
         rate = args.rate_frictional if mu > 0 else args.rate_frictionless
@@ -199,7 +204,7 @@ def main():
         r = rows.setdefault(study if study in wanted else "snapshot", [0, 0, 0.0, 0.0, 0.0, 0, 0])
         for k in ks:
             r[0] += 1
-            if done or os.path.exists(os.path.join(args.dir, study, point, f"traj-{k}.h5")):
+            if done or (not changed and os.path.exists(os.path.join(args.dir, study, point, f"traj-{k}.h5"))):
                 continue
             r[1] += 1
             r[2] += gs

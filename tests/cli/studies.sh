@@ -47,6 +47,9 @@ mk clean-traj >/dev/null 2>&1
 mk -q "$PT/scatter.h5" >/dev/null 2>&1 && ok || bad "make -q after clean-traj: would rerun"
 # a changed parameter remakes the point (point.cfg changes), an unchanged one does not touch it
 before=$(stat -c %Y "$PT/point.cfg")
+# (the cost estimate first: the point's runs are all to go again, its files there or not)
+mk -n psi0 2>&1 | grep -q "psi0 *0 of *2 runs to go" && mk -n PSI0_LENGTH=7 psi0 2>&1 | grep -q "psi0 *2 of *2 runs to go" \
+  && ok || bad "the cost estimate does not count a changed point's runs as to go"
 sleep 1
 mk PSI0_LENGTH=7 "$PT/scatter.h5" >run2.txt 2>&1 && ok || { bad "rerun with PSI0_LENGTH=7 failed"; tail run2.txt; }
 cl=$("$py" -c "import h5py; print(h5py.File('$PT/scatter.h5')['parameters/jetgen'].attrs['command_line'])")
