@@ -1,10 +1,10 @@
 // What the default contact law costs on its own: the four-contact form (lib/dem/contact4.hpp,
-// Hooke with Cundall-Strack, the defaults of docs/MODEL.md) over 64 batches of four contacts held
+// Hooke with Cundall-Strack at DemParams' defaults, docs/MODEL.md) over 64 batches of four contacts held
 // in L1, again and again, with nothing to gather and nothing to sum, so that the batches overlap
 // as far as the core allows. Prints ns per contact, the median of REPEAT rounds: the floor of
 // the arithmetic that a contact of the pair pass costs beside its gathering and sums
 // (docs/PERFORMANCE.md, "What the targets not met would take"). Built and run by
-// bench/contact_law.sh; not part of ctest.
+// bench/contact_law.sh against the built libraries; not part of ctest.
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "dem/contact4.hpp"
+#include "dem/params.hpp"
 
 #if !defined(__AVX2__)
 #error "bench/contact_law.cpp needs AVX2 (the four-contact law)"
@@ -23,8 +24,9 @@ using namespace gj::dem;
 int main() {
   const char* env = std::getenv("REPEAT");
   const int repeat = std::max(1, env ? std::atoi(env) : 5);
-  // k_n = 498, eta_n = 2.88 (e = 0.75), k_t = 0.2 k_n, eta_t = 0.5 eta_n, mu = 0.2
-  const ContactLaw<NormalHooke<false>, CundallStrack> law{{498.0, 2.88}, {99.6, 1.44, 0.2}};
+  // the defaults (docs/MODEL.md), resolved as demrun resolves them, and their time step
+  const DemParams::Resolved p = DemParams{}.resolve();
+  const ContactLaw<NormalHooke<false>, CundallStrack> law{NormalHooke<false>::from(p), CundallStrack::from(p)};
   constexpr int kBatches = 64;
   constexpr long kLoops = 100000;
   std::mt19937 rng(1);
@@ -51,7 +53,7 @@ int main() {
     for (long k = 0; k < kLoops; ++k)
       for (auto& b : in) {
         X4 spring = b.spring;
-        const Contact4 c = contact4(law, b.r, b.r2, b.v, b.w, spring, 2e-3);
+        const Contact4 c = contact4(law, b.r, b.r2, b.v, b.w, spring, p.dt);
         sink = _mm256_add_pd(sink, _mm256_add_pd(c.force.x, c.torque.z));
         b.spring.x = _mm256_mul_pd(spring.x, _mm256_set1_pd(0.5));  // (the next loop reads it)
       }
