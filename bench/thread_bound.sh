@@ -41,22 +41,20 @@ if [ "$T_FROM" != 0 ]; then  # the window's start, once: later runs resume it (a
     --checkpoint "$ck" -o start.h5 2>err.txt || die "demrun failed making the checkpoint at $T_FROM: $(tail -1 err.txt)"
   scene=(--resume "$ck")
 fi
+job() {  # TAG THREADS [taskset -c CORE]: one run, its wall time in time-TAG.txt, its log in err-TAG.txt
+  local tag=$1 threads=$2; shift 2
+  /usr/bin/time -f %e -o "time-$tag.txt" "$@" "$BIN/demrun" "${scene[@]}" --t-end "$T_END" \
+    --threads "$threads" --progress none "${extra[@]}" -o "traj-$tag.h5" 2>"err-$tag.txt"
+}
 run() {  # THREADS [taskset -c CORE]: prints the wall time
-  local threads=$1; shift
-  /usr/bin/time -f %e -o time.txt "$@" "$BIN/demrun" "${scene[@]}" --t-end "$T_END" \
-    --threads "$threads" --progress none "${extra[@]}" -o traj.h5 2>err.txt \
-    || die "demrun failed: $(tail -1 err.txt)"
-  tail -1 time.txt
+  job one "$@" || die "demrun failed: $(tail -1 err-one.txt)"
+  tail -1 time-one.txt
 }
 side() {  # two one-thread runs at once, on core 0 and core 1: prints both wall times
-  local c pids=()
-  for c in 0 1; do
-    /usr/bin/time -f %e -o "side$c.txt" taskset -c "$c" "$BIN/demrun" "${scene[@]}" --t-end "$T_END" \
-      --threads 1 --progress none "${extra[@]}" -o "side$c.h5" 2>"side-err$c.txt" &
-    pids+=($!)
-  done
-  wait "${pids[0]}" && wait "${pids[1]}" || die "demrun failed side by side: $(tail -qn1 side-err0.txt side-err1.txt)"
-  echo "$(tail -1 side0.txt) $(tail -1 side1.txt)"
+  job side0 1 taskset -c 0 & local a=$!
+  job side1 1 taskset -c 1 & local b=$!
+  wait "$a" && wait "$b" || die "demrun failed side by side: $(tail -qn1 err-side0.txt err-side1.txt)"
+  echo "$(tail -1 time-side0.txt) $(tail -1 time-side1.txt)"
 }
 grains=$(/usr/bin/python3 -c "import h5py; print(h5py.File('$jet')['parameters/jetgen'].attrs['count'])")
 echo "thread_bound: $grains grains (D_jet $D_JET, L $LENGTH, D_tar $D_TAR) from t = $T_FROM to $T_END, $(nproc) cores," \
