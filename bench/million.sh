@@ -34,17 +34,16 @@ scene() {  # NAME D_JET LENGTH D_TAR
 }
 declare -A rate
 run() {  # NAME T_END: one row of the table
-  local name=$1 ck="$1-traj.ckpt.h5" status=0
+  local name=$1 ck="$1-traj.ckpt.h5" status=0 start
   if [ -f "$ck" ]; then  # an interrupted run: its parts' wall times add up, its peak is theirs
     echo "million: resuming $name from $ck" >&2
-    /usr/bin/time -a -f "%e %M" -o "$name-time.txt" "$BIN/demrun" --resume "$ck" --checkpoint "$ck" \
-      --threads "$THREADS" --progress log -o "$name-traj.h5" 2>> "$name-log.txt" || status=$?
+    start=(--resume "$ck")
   else
-    rm -f "$name-time.txt"
-    /usr/bin/time -a -f "%e %M" -o "$name-time.txt" "$BIN/demrun" --jet "$name-jet.h5" --wall "$name-wall.h5" \
-      --dt 0.002 --t-end "$2" --threads "$THREADS" --frame-dt "$FRAME_DT" --float32 --progress log \
-      --checkpoint "$ck" -o "$name-traj.h5" 2> "$name-log.txt" || status=$?
+    rm -f "$name-time.txt" "$name-log.txt"
+    start=(--jet "$name-jet.h5" --wall "$name-wall.h5" --dt 0.002 --t-end "$2" --frame-dt "$FRAME_DT" --float32)
   fi
+  /usr/bin/time -a -f "%e %M" -o "$name-time.txt" "$BIN/demrun" "${start[@]}" --checkpoint "$ck" \
+    --threads "$THREADS" --progress log -o "$name-traj.h5" 2>> "$name-log.txt" || status=$?
   if [ "$status" != 0 ]; then
     [ -f "$ck" ] && die "the $name run stopped, checkpoint in $WORK/$ck: WORK=$WORK bash $0 resumes it"
     die "demrun ($name) failed: $(tail -1 "$name-log.txt")"
