@@ -18,8 +18,9 @@
 # traj-K.time, scatter.cfg and scatter.h5 | mesh.cfg and mesh.h5}, K = 1..SEEDS, one file per step
 # and seed (make -j runs seeds in parallel; an interrupted study resumes: demrun continues from its
 # checkpoint). point.cfg holds the point's tool options, scatter.cfg and mesh.cfg its analysis
-# window; each is rewritten only when its options change, so changing a value on the command line
-# remakes exactly the files it touches (a window: the analysis, not the runs). The seed of
+# window, $(P)/STUDY/points.cfg the study's points and $(P)/snapshot.cfg the snapshot's run and
+# time; each is rewritten only when its options change (pipelines/options.mk), so changing a value
+# on the command line remakes exactly the files it touches (a window: the analysis, not the runs). The seed of
 # realisation K is sh pipelines/seed.sh MASTER_SEED STUDY POINT K (a hash, not 1, 2, 3).
 
 PROFILE ?= quick
