@@ -11,7 +11,23 @@ void WallForces::links(const System& s) {
   const auto& W = s.wall;
   const auto n_links = static_cast<std::int64_t>(W.links.size());
   const double *x = s.x.data(), *v = s.v.data();
-  for (std::int64_t k = 0; k < n_links; ++k) {
+  std::int64_t k = 0;
+#if defined(__AVX2__)
+  for (; k + 4 <= n_links; k += 4) {  // four at a time (Link on X4), bitwise what one at a time gives
+    V4 r[4], w[4];
+    for (int l = 0; l < 4; ++l) {
+      const Eigen::Index a = s.n_grains + W.links[k + l][0], b = s.n_grains + W.links[k + l][1];
+      r[l] = get(x, a) - get(x, b);
+      w[l] = get(v, a) - get(v, b);
+    }
+    V4 f[4];
+    transpose(link_(transpose(r[0], r[1], r[2], r[3]), transpose(w[0], w[1], w[2], w[3]),
+                    _mm256_loadu_pd(W.rest.data() + k)),
+              f);
+    for (int l = 0; l < 4; ++l) put(link_force_.data(), k + l, f[l]);
+  }
+#endif
+  for (; k < n_links; ++k) {
     const Eigen::Index a = s.n_grains + W.links[k][0], b = s.n_grains + W.links[k][1];
     const PairVec r_ab = get(x, a) - get(x, b), v_ab = get(v, a) - get(v, b);  // (PairVec: not an Eigen expression)
     put(link_force_.data(), k, link_(r_ab, v_ab, W.rest[k]));

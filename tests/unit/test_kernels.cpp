@@ -257,4 +257,28 @@ TEST_CASE("four contacts at once are bitwise the one-contact law, lane by lane",
   CHECK(slips < 19000);
   compare4(Clipped{{498.0, 2.88}, {99.6, 1.44, 0.5}}, 7, slips);
 }
+
+TEST_CASE("four wall links at once are bitwise the one-link kernel, lane by lane", "[kernels]") {
+  using gj::dem::V4;
+  const gj::dem::Link link{10.0, 14.4};
+  std::mt19937_64 rng(8);
+  std::uniform_real_distribution<double> u(-1, 1);
+  for (int c = 0; c < 5000; ++c) {
+    V4 r[4], v[4];
+    alignas(32) double rest[4];
+    for (int l = 0; l < 4; ++l) {  // stretched and compressed links, moving apart and together
+      double in[6] = {1 + 0.1 * u(rng), 0.1 * u(rng), 0.1 * u(rng), u(rng), u(rng), u(rng)};
+      r[l] = gj::dem::load3<V4>(in), v[l] = gj::dem::load3<V4>(in + 3);
+      rest[l] = 1 + 0.05 * u(rng);
+    }
+    V4 four[4];
+    gj::dem::transpose(link(gj::dem::transpose(r[0], r[1], r[2], r[3]), gj::dem::transpose(v[0], v[1], v[2], v[3]),
+                            _mm256_load_pd(rest)),
+                       four);
+    for (int l = 0; l < 4; ++l) {
+      INFO("links " << c << ", lane " << l);
+      REQUIRE(same_bits(to_vec3(link(r[l], v[l], rest[l])), four[l]));
+    }
+  }
+}
 #endif
