@@ -209,6 +209,7 @@ System& restore_checkpoint(Simulation& sim, const io::InputFile& ck, const Param
   s.v_prev = read_checkpoint_matrix(ck, "v_prev", n);
   if (s.has_spin) {
     s.w = read_checkpoint_matrix(ck, "w", n);
+    s.w.rightCols(s.n_wall).setZero();  // (zero in any checkpoint demrun writes: the wall has no spin)
     s.alpha = read_checkpoint_matrix(ck, "alpha", n);
     s.alpha_prev = read_checkpoint_matrix(ck, "alpha_prev", n);
   }

@@ -12,8 +12,9 @@
 namespace gj::dem {
 
 // What the law reads of the contact in slot k (grain i, partner j) besides r_ij: the relative
-// velocity, the sum of the spins (a wall particle has none) and the spring carried from the last
-// step, zero for a pair that was apart; the slot's flag is set (pair_contact, slot_contacts4).
+// velocity, the sum of the spins and the spring carried from the last step, zero for a pair that
+// was apart; the slot's flag is set (pair_contact, slot_contacts4). A wall particle has no spin:
+// its column of System::w stays zero, so the sum needs no test of j's kind.
 struct SlotInput {
   PairVec v_ij, w_sum, spring;
 };
@@ -22,7 +23,7 @@ template <class Law>
   using V = PairVec;
   constexpr int H = Law::history_size;
   SlotInput in{get(s.v, i) - get(s.v, j), zero_vector<V>(), zero_vector<V>()};
-  if constexpr (Law::needs_spin) in.w_sum = get(s.w, i) + (j < s.n_grains ? get(s.w, j) : zero_vector<V>());
+  if constexpr (Law::needs_spin) in.w_sum = get(s.w, i) + get(s.w, j);
   if constexpr (H > 0)
     if (s.touching[k]) in.spring = load3<V>(s.history + static_cast<std::size_t>(k) * H);
   s.touching[k] = 1;

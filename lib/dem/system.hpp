@@ -32,7 +32,7 @@ struct System {
   Eigen::Matrix3Xd x, v;              // positions, velocities
   Eigen::Matrix3Xd a, a_prev, v_prev; // accelerations now and one step ago; v one step ago
   bool has_spin = false;
-  Eigen::Matrix3Xd w, alpha, alpha_prev;  // spins and angular accelerations (has_spin only)
+  Eigen::Matrix3Xd w, alpha, alpha_prev;  // spins and angular accelerations (has_spin only; w zero for the wall)
   std::vector<char> active;           // grains in flight and all wall particles
   std::vector<std::int8_t> state;     // grains: 0 in flight, 1 scattered
   // Grains riding with the undisturbed incoming crystal (see Simulation: they move rigidly and

@@ -150,6 +150,7 @@ struct JetRun {
   double closest_wall = 1e9;  // least grain-wall centre distance over the target, rim excluded
   double lowest = 1e9;        // least grain centre height there
   double displaced = 0;       // the wall's largest distance from its anchors at the end
+  bool wall_without_spin = false;  // the wall's spins all zero at the end (the contact law relies on it)
 };
 JetRun jet_on_target(std::uint64_t seed) {
   gj::scene::JetSpec js;
@@ -189,6 +190,7 @@ JetRun jet_on_target(std::uint64_t seed) {
   out.states_match = true;
   for (Eigen::Index i = 0; i < n; ++i) out.states_match = out.states_match && s.state[i] == (ids.count(i) ? 1 : 0);
   out.displaced = (s.x.rightCols(s.n_wall) - s.wall.anchor).colwise().norm().maxCoeff();
+  out.wall_without_spin = s.has_spin && (s.w.rightCols(s.n_wall).array() == 0).all();
   return out;
 }
 }  // namespace
@@ -217,6 +219,7 @@ TEST_CASE("a jet on the target: nothing passes through, every grain counted once
     // Ring-down: with the grains gone or at rest, the tethers bring the wall back to its anchors
     // (measured: 8e-5 to 3.3e-3 d).
     CHECK(r.displaced < 0.02);
+    CHECK(r.wall_without_spin);
     fraction.push_back(static_cast<double>(r.scattered) / static_cast<double>(r.n));
   }
   double mean = 0, var = 0;
