@@ -7,7 +7,6 @@
 #include <cmath>
 
 #include "dem/contact.hpp"
-#include "dem/contact4.hpp"
 #include "dem/law_hooke.hpp"
 #include "dem/vec4.hpp"
 

@@ -9,8 +9,8 @@
 // bitwise what it computes on Eigen vectors (tests/unit/test_kernels.cpp checks it), with one
 // instruction where Eigen issues up to three. Elsewhere PairVec is Eigen's Vector3d.
 // Loads and stores touch the three components only (the arrays hold 3-vectors back to back).
-// X4 holds four 3-vectors with one register per component, for the loops that work on four at
-// once (near_filter.hpp, contact4.hpp).
+// X4 holds four 3-vectors with one register per component, with arithmetic on them (x4::), for
+// the loops that work on four at once (near_filter.hpp, contact4.hpp, kernels.hpp's wall links).
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
@@ -93,6 +93,26 @@ inline void transpose(const X4& s, V4 (&out)[4]) {
   out[2].v = _mm256_permute2f128_pd(t0, t2, 0x31);
   out[3].v = _mm256_permute2f128_pd(t1, t3, 0x31);
 }
+
+// Arithmetic on X4, each lane the IEEE operation of V4's (contact4.hpp, kernels.hpp).
+namespace x4 {
+inline __m256d add(__m256d a, __m256d b) { return _mm256_add_pd(a, b); }
+inline __m256d sub(__m256d a, __m256d b) { return _mm256_sub_pd(a, b); }
+inline __m256d mul(__m256d a, __m256d b) { return _mm256_mul_pd(a, b); }
+inline X4 add(const X4& a, const X4& b) { return {add(a.x, b.x), add(a.y, b.y), add(a.z, b.z)}; }
+inline X4 sub(const X4& a, const X4& b) { return {sub(a.x, b.x), sub(a.y, b.y), sub(a.z, b.z)}; }
+inline X4 mul(__m256d s, const X4& a) { return {mul(s, a.x), mul(s, a.y), mul(s, a.z)}; }
+inline X4 choose(__m256d mask, const X4& yes, const X4& no) {
+  return {_mm256_blendv_pd(no.x, yes.x, mask), _mm256_blendv_pd(no.y, yes.y, mask), _mm256_blendv_pd(no.z, yes.z, mask)};
+}
+// (a0 b0 + a1 b1) + a2 b2, as dot() on V4
+inline __m256d dot(const X4& a, const X4& b) { return add(add(mul(a.x, b.x), mul(a.y, b.y)), mul(a.z, b.z)); }
+// (a1 b2 - a2 b1, a2 b0 - a0 b2, a0 b1 - a1 b0), as cross() on V4
+inline X4 cross(const X4& a, const X4& b) {
+  return {sub(mul(a.y, b.z), mul(a.z, b.y)), sub(mul(a.z, b.x), mul(a.x, b.z)), sub(mul(a.x, b.y), mul(a.y, b.x))};
+}
+}  // namespace x4
+
 #else
 using PairVec = Eigen::Vector3d;
 #endif
