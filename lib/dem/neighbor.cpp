@@ -5,12 +5,31 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstring>
 #include <limits>
+
+#if defined(__AVX2__)
+#include <immintrin.h>
+#endif
 
 
 namespace gj::dem {
 
 namespace {
+
+#if defined(__AVX2__)
+// For each mask of four lanes, the 32-bit lanes of the kept pairs (i, j) packed first (the pair
+// search's compress, a permutation of eight 32-bit lanes).
+alignas(32) constexpr std::array<std::array<std::int32_t, 8>, 16> kPackPairs = [] {
+  std::array<std::array<std::int32_t, 8>, 16> p{};
+  for (int mask = 0; mask < 16; ++mask) {
+    int o = 0;
+    for (int l = 0; l < 4; ++l)
+      if (mask >> l & 1) p[mask][2 * o] = 2 * l, p[mask][2 * o + 1] = 2 * l + 1, ++o;
+  }
+  return p;
+}();
+#endif
 
 using Rows = std::vector<std::vector<std::int32_t>>;
 
@@ -146,7 +165,7 @@ PairList build_cell_list(const Eigen::Matrix3Xd& x, const std::vector<std::int32
     ++cell_start[cell_of[m] + 1];
   }
   for (std::int64_t c = 0; c < n_cells; ++c) cell_start[c + 1] += cell_start[c];
-  std::vector<std::int32_t> in_cell(members.size());
+  std::vector<std::int32_t> in_cell(members.size() + 3);  // (+ 3: what the candidate blocks' copies may read, below)
   std::vector<std::int64_t> sorted_cell(members.size());  // the cell of in_cell[a]
   {
     std::vector<std::int32_t> fill(cell_start.begin(), cell_start.end() - 1);
@@ -161,85 +180,146 @@ PairList build_cell_list(const Eigen::Matrix3Xd& x, const std::vector<std::int32
   // and at the 13 cells "ahead" of its own (a half of the 26 around it: +z, or the same z and
   // +y, or the same z and y and +x), so each pair of members is tested once, by whichever comes
   // first in cell order. Wall-wall pairs are skipped. The pairs found go to row min(i, j) (i < j
-  // in the list: ordered after the search, which keeps them as found); each row is then sorted.
+  // in the list), each row's partners ascending (sorted after the search).
   // The pair set is exactly that of testing every j > i: the squared distance is the same
   // whichever of the two is first (d and -d square alike).
   // The members in cell order are split into one contiguous range per thread, each writing its
-  // pairs into its own buffer. The positions are first copied in cell order (`sorted_x`), so that
-  // the candidates' are read in sequence, which is faster (docs/PERFORMANCE.md, "The pair list").
+  // pairs into its own buffer. All members of a cell test the same candidates, so each cell's
+  // are copied once, its own members first and then those of the 13 cells ahead, into one
+  // candidate block (positions by component, and indices): every member then tests the block
+  // from just after itself to its end in one loop, four candidates at a time with AVX2, not in
+  // five short loops over the ranges of cells (docs/PERFORMANCE.md, "The pair list").
   const auto ng32 = static_cast<std::int32_t>(n_grains);
   const double c2 = cutoff * cutoff;
   const auto n_sorted = static_cast<std::int64_t>(members.size());
   std::vector<std::vector<std::array<std::int32_t, 2>>> buffers;
-  std::vector<double> sorted_x(3 * members.size());
+  // The members' positions in cell order, with room for the blocks' copies to read up to three
+  // entries beyond the last.
+  std::vector<double> sx(members.size() + 3), sy(members.size() + 3), sz(members.size() + 3);
 #pragma omp parallel
   {
     const auto [threads, t] = this_team();
     const std::int64_t a0 = n_sorted * t / threads, a1 = n_sorted * (t + 1) / threads;
-    for (std::int64_t a = a0; a < a1; ++a)
-      for (int c = 0; c < 3; ++c) sorted_x[3 * a + c] = x(c, in_cell[a]);
+    for (std::int64_t a = a0; a < a1; ++a) sx[a] = x(0, in_cell[a]), sy[a] = x(1, in_cell[a]), sz[a] = x(2, in_cell[a]);
 #pragma omp single
     buffers.resize(threads);  // implicit barrier (every thread's positions copied)
     auto& out = buffers[t];
-    // Every candidate is written and kept (the length advances) only when it is a pair: no
-    // branch on the comparison, which most candidates fail at random.
     out.resize(static_cast<std::size_t>(a1 - a0) * 4 + 64);
     std::size_t len = 0;
-    const double* xs = sorted_x.data();
-    // (Locals: the stores through dst could otherwise change what the captures refer to.)
-    const std::int32_t* cells = in_cell.data();
-    auto test = [&, c2, ng32, xs](std::int32_t i, double xi0, double xi1, double xi2, bool wall_i, std::int32_t k0, std::int32_t k1) {
-      if (len + static_cast<std::size_t>(k1 - k0) > out.size()) out.resize(2 * out.size() + static_cast<std::size_t>(k1 - k0));
-      std::array<std::int32_t, 2>* dst = out.data();
-      std::size_t n_found = len;
-      for (auto k = k0; k < k1; ++k) {
-        const std::int32_t j = cells[k];
-        const double d0 = xi0 - xs[3 * k], d1 = xi1 - xs[3 * k + 1], d2 = xi2 - xs[3 * k + 2];
-        dst[n_found] = {i, j};
-        n_found += static_cast<std::size_t>((d0 * d0 + d1 * d1 + d2 * d2 < c2) & !(wall_i & (j >= ng32)));
-      }
-      len = n_found;
-    };
-    for (std::int64_t a = a0; a < a1; ++a) {
-      const std::int32_t i = in_cell[a];
-      const double xi0 = xs[3 * a], xi1 = xs[3 * a + 1], xi2 = xs[3 * a + 2];
-      const bool wall_i = i >= ng32;
-      const std::int64_t c = sorted_cell[a];
+    // The candidate block of the current cell, padded with four candidates that no distance
+    // test passes (an infinite position: an infinite or NaN square).
+    std::vector<double> bx, by, bz;
+    std::vector<std::int32_t> bj;
+    std::int64_t block_cell = -1, block_len = 0;
+    auto fill_block = [&](std::int64_t c) {
+      std::array<std::array<std::int64_t, 2>, 5> ranges{};
+      int n_ranges = 0;
       const std::int64_t cx = c % dims[0], cy = (c / dims[0]) % dims[1], cz = c / (dims[0] * dims[1]);
-      // the rest of its own cell, and the next cell along x
-      test(i, xi0, xi1, xi2, wall_i, static_cast<std::int32_t>(a + 1),
-           cell_start[cx + 1 < dims[0] ? c + 2 : c + 1]);
+      // its own cell, and the next cell along x
+      ranges[n_ranges++] = {cell_start[c], cell_start[cx + 1 < dims[0] ? c + 2 : c + 1]};
       // the rows of x cells ahead: (y + 1, z), then (y - 1 .. y + 1, z + 1)
       auto row = [&](std::int64_t y, std::int64_t z) {
         if (y < 0 || y >= dims[1] || z >= dims[2]) return;
         const auto x0 = cell_index(std::max<std::int64_t>(cx - 1, 0), y, z);
         const auto x1 = cell_index(std::min(cx + 1, dims[0] - 1), y, z);
-        test(i, xi0, xi1, xi2, wall_i, cell_start[x0], cell_start[x1 + 1]);
+        ranges[n_ranges++] = {cell_start[x0], cell_start[x1 + 1]};
       };
       row(cy + 1, cz);
       for (std::int64_t y = cy - 1; y <= cy + 1; ++y) row(y, cz + 1);
+      std::int64_t total = 0;
+      for (int r = 0; r < n_ranges; ++r) total += ranges[r][1] - ranges[r][0];
+      if (static_cast<std::int64_t>(bj.size()) < total + 7) {  // (+ 3: the copies' overrun, + 4: the padding)
+        const auto size = static_cast<std::size_t>(2 * total + 64);
+        bx.resize(size), by.resize(size), bz.resize(size), bj.resize(size);
+      }
+      // Four at a time (fixed-size copies, which compile to vector moves; a call of memmove per
+      // range cost more than the search): a range's last four may carry up to three entries
+      // beyond it, which the next range or the padding then overwrites.
+      std::int64_t o = 0;
+      for (int r = 0; r < n_ranges; ++r) {
+        const auto [k0, k1] = ranges[r];
+        for (std::int64_t k = k0, b = o; k < k1; k += 4, b += 4) {
+          std::memcpy(bx.data() + b, sx.data() + k, 4 * sizeof(double));
+          std::memcpy(by.data() + b, sy.data() + k, 4 * sizeof(double));
+          std::memcpy(bz.data() + b, sz.data() + k, 4 * sizeof(double));
+          std::memcpy(bj.data() + b, in_cell.data() + k, 4 * sizeof(std::int32_t));
+        }
+        o += k1 - k0;
+      }
+      const double far = std::numeric_limits<double>::infinity();
+      for (int p = 0; p < 4; ++p) bx[o + p] = by[o + p] = bz[o + p] = far, bj[o + p] = 0;
+      block_cell = c;
+      block_len = total;
+    };
+    for (std::int64_t a = a0; a < a1; ++a) {
+      const std::int64_t c = sorted_cell[a];
+      if (c != block_cell) fill_block(c);
+      const std::int32_t i = in_cell[a];
+      const bool wall_i = i >= ng32;
+      // the candidates after a: from its place in its own cell to the block's end
+      const auto k0 = static_cast<std::int32_t>(a - cell_start[c] + 1), k1 = static_cast<std::int32_t>(block_len);
+      const auto room = static_cast<std::size_t>(k1 - k0) + 4;  // (the vector loop stores four pairs at a time)
+      if (len + room > out.size()) out.resize(2 * out.size() + room);
+      std::array<std::int32_t, 2>* dst = out.data();
+      std::size_t n_found = len;
+      std::int32_t k = k0;
+#if defined(__AVX2__)
+      {
+        const __m256d xi0 = _mm256_set1_pd(sx[a]), xi1 = _mm256_set1_pd(sy[a]), xi2 = _mm256_set1_pd(sz[a]),
+                      cut2 = _mm256_set1_pd(c2);
+        const __m128i iv = _mm_set1_epi32(i), last_grain = _mm_set1_epi32(ng32 - 1);
+        const __m128i keep_wall = wall_i ? _mm_set1_epi32(-1) : _mm_setzero_si128();
+        for (; k < k1; k += 4) {
+          const __m256d d0 = _mm256_sub_pd(xi0, _mm256_loadu_pd(bx.data() + k));
+          const __m256d d1 = _mm256_sub_pd(xi1, _mm256_loadu_pd(by.data() + k));
+          const __m256d d2 = _mm256_sub_pd(xi2, _mm256_loadu_pd(bz.data() + k));
+          const __m256d q =  // (d0^2 + d1^2) + d2^2, as below
+              _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(d0, d0), _mm256_mul_pd(d1, d1)), _mm256_mul_pd(d2, d2));
+          const __m128i j = _mm_loadu_si128(reinterpret_cast<const __m128i*>(bj.data() + k));
+          // wall-wall: i and j both beyond the grains
+          const __m128i ww = _mm_and_si128(keep_wall, _mm_cmpgt_epi32(j, last_grain));
+          const int near = _mm256_movemask_pd(_mm256_cmp_pd(q, cut2, _CMP_LT_OQ)) &
+                           ~_mm_movemask_ps(_mm_castsi128_ps(ww)) & 0xf;
+          const __m256i ij = _mm256_setr_m128i(_mm_unpacklo_epi32(iv, j), _mm_unpackhi_epi32(iv, j));
+          const __m256i packed = _mm256_permutevar8x32_epi32(
+              ij, _mm256_load_si256(reinterpret_cast<const __m256i*>(kPackPairs[near].data())));
+          _mm256_storeu_si256(reinterpret_cast<__m256i*>(dst + n_found), packed);
+          n_found += static_cast<std::size_t>(__builtin_popcount(static_cast<unsigned>(near)));
+        }
+      }
+#endif
+      // (Without AVX2, one at a time.) Every candidate is written and kept (the length advances)
+      // only when it is a pair: no branch on the comparison, which most candidates fail at random.
+      const double xi0 = sx[a], xi1 = sy[a], xi2 = sz[a];
+      for (; k < k1; ++k) {
+        const std::int32_t j = bj[k];
+        const double d0 = xi0 - bx[k], d1 = xi1 - by[k], d2 = xi2 - bz[k];
+        dst[n_found] = {i, j};
+        n_found += static_cast<std::size_t>((d0 * d0 + d1 * d1 + d2 * d2 < c2) & !(wall_i & (j >= ng32)));
+      }
+      len = n_found;
     }
     out.resize(len);
   }
 
-  // The pairs as (min, max), the rows, then each row sorted.
+  // The pairs as (min, max); then ordered by partner (a counting sort), so that the counting
+  // sort into rows, which keeps each row's pairs in the order it meets them, leaves every row's
+  // partners ascending.
   std::vector<std::array<std::int32_t, 2>> pairs = std::move(buffers[0]);
   for (std::size_t t = 1; t < buffers.size(); ++t) pairs.insert(pairs.end(), buffers[t].begin(), buffers[t].end());
+  std::vector<std::int32_t> at(static_cast<std::size_t>(n) + 1, 0);
   for (auto& pr : pairs) {
     const std::int32_t first = std::min(pr[0], pr[1]), second = std::max(pr[0], pr[1]);
     pr = {first, second};
+    ++at[second + 1];
   }
+  for (Eigen::Index j = 0; j < n; ++j) at[j + 1] += at[j];
+  std::vector<std::array<std::int32_t, 2>> by_partner(pairs.size());
+  for (const auto& pr : pairs) by_partner[at[pr[1]]++] = pr;
   {
-    PairList rows = list_of_pairs(n, pairs);
+    PairList rows = list_of_pairs(n, by_partner);
     list.start = std::move(rows.start);
     list.partner = std::move(rows.partner);
-  }
-  const auto n_rows = static_cast<std::int64_t>(  // the grain members: rows are theirs only
-      std::lower_bound(members.begin(), members.end(), ng32) - members.begin());
-#pragma omp parallel for schedule(static)
-  for (std::int64_t m = 0; m < n_rows; ++m) {
-    const auto i = members[m];
-    std::sort(list.partner.begin() + list.start[i], list.partner.begin() + list.start[i + 1]);
   }
   reverse_index(list);
   return list;

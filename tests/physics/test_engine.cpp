@@ -63,13 +63,15 @@ SmallScene small_scene(std::uint64_t seed) {
 
 TEST_CASE("cell list and brute force give identical pair lists, also on cell faces", "[physics][neighbor]") {
   gj::Rng rng(42);
-  for (int trial = 0; trial < 6; ++trial) {
+  for (int trial = 0; trial < 8; ++trial) {
     const Eigen::Index ng = 400, nw = 60, n = ng + nw;
     Eigen::Matrix3Xd x(3, n);
     const double cutoff = 1.2;
+    // The last two trials crowd every particle into a few cells (hundreds of candidates each).
+    const double side = trial < 6 ? 8 : 2.5;
     for (Eigen::Index i = 0; i < n; ++i)
       for (int c = 0; c < 3; ++c) {
-        double v = 8 * rng.uniform();
+        double v = side * rng.uniform();
         // Half the trials put particles exactly on cell faces (multiples of the cell size).
         if (trial % 2 == 1) v = cutoff * std::floor(v / cutoff * 2) / 2;
         x(c, i) = v;
