@@ -15,13 +15,18 @@ PassView::PassView(System& s, bool spin)
 void SlotRows::update(const System& sys) {
   if (version_ == sys.list_version) return;
   version_ = sys.list_version;
-  row_of_.resize(sys.list.size());
-  const auto n_rows = static_cast<std::int64_t>(sys.awake_grains);
-#pragma omp parallel for schedule(static)
-  for (std::int64_t m = 0; m < n_rows; ++m) {
-    const auto i = sys.awake[m];
-    std::fill(row_of_.begin() + sys.list.start[i], row_of_.begin() + sys.list.start[i + 1], i);
+  // Each row's index at its first slot, then a running maximum: rows ascend, so a slot gets the
+  // last row that starts at or before it (an empty row's start is its next row's, which is
+  // written after it). Only the awake grains have rows. (A fill per row, each a short loop of
+  // its own, took four times as long: docs/PERFORMANCE.md, "The pair list".)
+  const auto n_slots = static_cast<std::int32_t>(sys.list.size());
+  row_of_.assign(static_cast<std::size_t>(n_slots), 0);
+  const std::int32_t* start = sys.list.start.data();
+  for (std::size_t m = 0; m < sys.awake_grains; ++m) {
+    const std::int32_t i = sys.awake[m];
+    if (start[i] < n_slots) row_of_[static_cast<std::size_t>(start[i])] = i;
   }
+  for (std::int32_t k = 1; k < n_slots; ++k) row_of_[k] = std::max(row_of_[k], row_of_[k - 1]);
 }
 
 void fit_pair_arrays(System& s, bool spin) {
