@@ -21,6 +21,13 @@ double repeat_add(double x, double d, std::int64_t k) {
     }
     const double u = std::ldexp(1.0, e - std::numeric_limits<double>::digits);  // the spacing there
     const double r = std::fabs(d) / u;  // exact (a power of two)
+    // |d| at or above 2^53 spacings, beyond the binade's width: the addition leaves it (and the
+    // counts below would not fit in 64 bits)
+    if (!(r < 0x1p53)) {
+      x += d;
+      --k;
+      continue;
+    }
     const double whole = std::floor(r);
     if (r - whole == 0.5) {  // a tie: the rounding depends on x
       x += d;
