@@ -232,8 +232,8 @@ PairList build_cell_list(const Eigen::Matrix3Xd& x, const std::vector<std::int32
         const auto size = static_cast<std::size_t>(2 * total + 64);
         bx.resize(size), by.resize(size), bz.resize(size), bj.resize(size);
       }
-      // Four at a time (fixed-size copies, which compile to vector moves; a call of memmove per
-      // range cost more than the search): a range's last four may carry up to three entries
+      // Four at a time (fixed-size copies, which compile to vector moves, where a call of
+      // memmove per short range costs more): a range's last four may carry up to three entries
       // beyond it, which the next range or the padding then overwrites.
       std::int64_t o = 0;
       for (int r = 0; r < n_ranges; ++r) {
