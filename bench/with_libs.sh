@@ -10,6 +10,8 @@ out=$(mktemp -d)
 trap 'rm -rf "$out"' EXIT
 build=$(cd "${BUILD:-$here/../build}" 2>/dev/null && pwd) && [ -f "$build/libgranjet_dem.a" ] \
   || { echo "$(basename "$0" .sh): no libgranjet_dem.a in ${BUILD:-build} (build the tools, or set BUILD)" >&2; exit 1; }
+grep -qs -e -mavx2 "$build/CMakeFiles/granjet_dem.dir/flags.make" \
+  || { echo "$(basename "$0" .sh): ${BUILD:-build} is not an AVX2 build (GRANJET_AVX=OFF, or no AVX2 on the build machine)" >&2; exit 1; }
 link_bench() {
   local name=$1 layer libs=()
   shift
