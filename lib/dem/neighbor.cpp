@@ -34,6 +34,7 @@ alignas(32) constexpr std::array<std::array<std::int32_t, 8>, 16> kPackPairs = [
 using Rows = std::vector<std::vector<std::int32_t>>;
 
 void reverse_index(PairList& list);
+void fill_reverse(PairList& list);
 
 // CSR from per-particle rows (sorted here), and the reverse index by counting sort over partners
 // (slots ascend, hence owners ascend within each partner's group).
@@ -49,14 +50,19 @@ void finish(PairList& list, Rows&& rows) {
   reverse_index(list);
 }
 
+// rslot from rstart (the partners' counts, summed).
+void fill_reverse(PairList& list) {
+  list.rslot.resize(list.partner.size());
+  std::vector<std::int32_t> fill(list.rstart.begin(), list.rstart.end() - 1);
+  for (std::size_t k = 0; k < list.partner.size(); ++k) list.rslot[fill[list.partner[k]]++] = static_cast<std::int32_t>(k);
+}
+
 void reverse_index(PairList& list) {
   const std::size_t n = list.start.size() - 1;
   list.rstart.assign(n + 1, 0);
   for (auto j : list.partner) ++list.rstart[j + 1];
   for (std::size_t j = 0; j < n; ++j) list.rstart[j + 1] += list.rstart[j];
-  list.rslot.resize(list.partner.size());
-  std::vector<std::int32_t> fill(list.rstart.begin(), list.rstart.end() - 1);
-  for (std::size_t k = 0; k < list.partner.size(); ++k) list.rslot[fill[list.partner[k]]++] = static_cast<std::int32_t>(k);
+  fill_reverse(list);
 }
 
 }  // namespace
@@ -321,7 +327,11 @@ PairList build_cell_list(const Eigen::Matrix3Xd& x, const std::vector<std::int32
     list.start = std::move(rows.start);
     list.partner = std::move(rows.partner);
   }
-  reverse_index(list);
+  // The reverse index's starts are the partners' sums above: at[j] is now where j's pairs end.
+  list.rstart.resize(static_cast<std::size_t>(n) + 1);
+  list.rstart[0] = 0;
+  std::copy(at.begin(), at.end() - 1, list.rstart.begin() + 1);
+  fill_reverse(list);
   return list;
 }
 
