@@ -335,22 +335,4 @@ PairList build_cell_list(const Eigen::Matrix3Xd& x, const std::vector<std::int32
   return list;
 }
 
-std::vector<std::int32_t> slot_map(const PairList& from, const PairList& to) {
-  std::vector<std::int32_t> map(to.size(), -1);
-  const Eigen::Index n = std::min(from.particles(), to.particles());
-  // Both rows are sorted: merge them.
-#pragma omp parallel for schedule(dynamic, 256)
-  for (Eigen::Index i = 0; i < n; ++i) {
-    std::int32_t a = from.start[i], b = to.start[i];
-    const std::int32_t a_end = from.start[i + 1], b_end = to.start[i + 1];
-    while (a < a_end && b < b_end) {
-      const auto ja = from.partner[a], jb = to.partner[b];
-      if (ja == jb) map[b] = a;
-      if (ja <= jb) ++a;
-      if (jb <= ja) ++b;
-    }
-  }
-  return map;
-}
-
 }  // namespace gj::dem

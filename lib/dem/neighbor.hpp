@@ -48,7 +48,4 @@ PairList build_brute_force(const Eigen::Matrix3Xd& x, const std::vector<char>& a
 // The indices whose flag is set, ascending.
 std::vector<std::int32_t> members_of(const std::vector<char>& flags);
 
-// For each pair slot of `to`, the slot of the same pair in `from`, or -1 for a new pair.
-std::vector<std::int32_t> slot_map(const PairList& from, const PairList& to);
-
 }  // namespace gj::dem

@@ -61,7 +61,7 @@ void Simulation::rebuild_list() {
   // of the last computation, which the virial of a frame reads), so a build at any moment leaves
   // the system as it was. Only the pairs in contact have any (System): the other slots get a
   // cleared flag and nothing else.
-  carry_contacts(slot_map(s_.list, next));
+  carry_contacts(next);
   s_.list = std::move(next);
   ++s_.list_version;
   ++builds_;
@@ -69,25 +69,37 @@ void Simulation::rebuild_list() {
   times_.builds += std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
 }
 
-void Simulation::carry_contacts(const std::vector<std::int32_t>& map) {
-  const auto n = static_cast<std::int64_t>(map.size());
+void Simulation::carry_contacts(const PairList& next) {
+  const PairList& from = s_.list;
+  const auto n = static_cast<std::int64_t>(next.size());
   const int h = engine_->history_size();
   const bool spin = s_.has_spin;
-  std::vector<char> touching(map.size(), 0);
-  decltype(s_.history) history(map.size() * static_cast<std::size_t>(h));  // (not written: System)
+  std::vector<char> touching(static_cast<std::size_t>(n), 0);
+  decltype(s_.history) history(static_cast<std::size_t>(n) * static_cast<std::size_t>(h));  // (not written: System)
   Eigen::Matrix3Xd force(3, n), torque(3, spin ? n : 0);
   const char* was = s_.touching.data();
   const double* old_history = s_.history.data();
   std::int64_t carried = 0;
-#pragma omp parallel for schedule(static) reduction(+ : carried)
-  for (std::int64_t k = 0; k < n; ++k) {
-    const std::int32_t o = map[k];
-    if (o < 0 || !was[o]) continue;
-    touching[k] = 1;
-    ++carried;
-    std::copy_n(old_history + static_cast<std::int64_t>(o) * h, h, history.data() + k * h);
-    force.col(k) = s_.pair_force.col(o);
-    if (spin) torque.col(k) = s_.pair_torque.col(o);
+  // Row by row: each touching pair of the last list is looked up in the same row of the new one
+  // (both rows ascend, so one pass along the new row serves the whole old row); a row's new slots
+  // are written by its iteration alone.
+  const auto rows = static_cast<std::int64_t>(std::min(from.particles(), next.particles()));
+#pragma omp parallel for schedule(dynamic, 256) reduction(+ : carried)
+  for (std::int64_t i = 0; i < rows; ++i) {
+    std::int32_t k = next.start[i];
+    const std::int32_t k_end = next.start[i + 1];
+    for (std::int32_t o = from.start[i]; o < from.start[i + 1]; ++o) {
+      if (!was[o]) continue;
+      const std::int32_t j = from.partner[o];
+      while (k < k_end && next.partner[k] < j) ++k;
+      if (k == k_end) break;
+      if (next.partner[k] != j) continue;
+      touching[k] = 1;
+      ++carried;
+      std::copy_n(old_history + static_cast<std::int64_t>(o) * h, h, history.data() + static_cast<std::int64_t>(k) * h);
+      force.col(k) = s_.pair_force.col(o);
+      if (spin) torque.col(k) = s_.pair_torque.col(o);
+    }
   }
   contacts_at_builds_ += carried;
   s_.touching = std::move(touching);

@@ -124,9 +124,9 @@ class Simulation {
 
  private:
   // The stages of step() (simulation.cpp).
-  // At a build: the contact state of the last list's pairs into the slots of the new one
-  // (map: slot_map from the last list to the new one).
-  void carry_contacts(const std::vector<std::int32_t>& map);
+  // At a build: the contact state of the last list's pairs in contact into their slots of the
+  // new list.
+  void carry_contacts(const PairList& next);
   void rebuild_list();
   void compute_forces();
   [[nodiscard]] Integrate integration(bool ab2, double limit);
