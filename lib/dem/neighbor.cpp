@@ -33,6 +33,58 @@ alignas(32) constexpr std::array<std::array<std::int32_t, 8>, 16> kPackPairs = [
 
 using Rows = std::vector<std::vector<std::int32_t>>;
 
+// The candidate block of one cell in the pair search (build_cell_list): positions by component
+// and indices, `len` candidates, then four that no distance test passes (an infinite position:
+// an infinite or NaN square).
+struct Block {
+  std::vector<double> x, y, z;
+  std::vector<std::int32_t> j;
+  std::int64_t len = 0;
+};
+
+// The pairs (i, j) of candidates j = b.j[k0 .. b.len) closer to (xi, yi, zi) than sqrt(c2), not
+// both wall particles (index ng32 and above), written from dst on; returns how many. dst needs
+// room for b.len - k0 + 4 pairs (the vector loop stores four at a time). No branch on the
+// comparison, which most candidates fail at random: every candidate is written, and kept (the
+// count advances) only when it is a pair.
+std::size_t pairs_in_block(const Block& b, std::int32_t k0, std::int32_t i, double xi, double yi, double zi,
+                           std::int32_t ng32, double c2, std::array<std::int32_t, 2>* dst) {
+  const bool wall_i = i >= ng32;
+  const auto k1 = static_cast<std::int32_t>(b.len);
+  std::size_t n_found = 0;
+  std::int32_t k = k0;
+#if defined(__AVX2__)
+  const __m256d xi0 = _mm256_set1_pd(xi), xi1 = _mm256_set1_pd(yi), xi2 = _mm256_set1_pd(zi), cut2 = _mm256_set1_pd(c2);
+  const __m128i iv = _mm_set1_epi32(i), last_grain = _mm_set1_epi32(ng32 - 1);
+  const __m128i keep_wall = wall_i ? _mm_set1_epi32(-1) : _mm_setzero_si128();
+  for (; k < k1; k += 4) {  // (the padding lets the last four run past len)
+    const __m256d d0 = _mm256_sub_pd(xi0, _mm256_loadu_pd(b.x.data() + k));
+    const __m256d d1 = _mm256_sub_pd(xi1, _mm256_loadu_pd(b.y.data() + k));
+    const __m256d d2 = _mm256_sub_pd(xi2, _mm256_loadu_pd(b.z.data() + k));
+    const __m256d q =  // (d0^2 + d1^2) + d2^2, as below
+        _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(d0, d0), _mm256_mul_pd(d1, d1)), _mm256_mul_pd(d2, d2));
+    const __m128i j = _mm_loadu_si128(reinterpret_cast<const __m128i*>(b.j.data() + k));
+    // wall-wall: i and j both beyond the grains
+    const __m128i ww = _mm_and_si128(keep_wall, _mm_cmpgt_epi32(j, last_grain));
+    const int near =
+        _mm256_movemask_pd(_mm256_cmp_pd(q, cut2, _CMP_LT_OQ)) & ~_mm_movemask_ps(_mm_castsi128_ps(ww)) & 0xf;
+    const __m256i ij = _mm256_setr_m128i(_mm_unpacklo_epi32(iv, j), _mm_unpackhi_epi32(iv, j));
+    const __m256i packed =
+        _mm256_permutevar8x32_epi32(ij, _mm256_load_si256(reinterpret_cast<const __m256i*>(kPackPairs[near].data())));
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(dst + n_found), packed);
+    n_found += static_cast<std::size_t>(__builtin_popcount(static_cast<unsigned>(near)));
+  }
+#endif
+  for (; k < k1; ++k) {  // (without AVX2, one at a time)
+    const std::int32_t j = b.j[k];
+    const double d0 = xi - b.x[k], d1 = yi - b.y[k], d2 = zi - b.z[k];
+    dst[n_found] = {i, j};
+    n_found += static_cast<std::size_t>((d0 * d0 + d1 * d1 + d2 * d2 < c2) & !(wall_i & (j >= ng32)));
+  }
+  return n_found;
+}
+
+
 void reverse_index(PairList& list);
 void fill_reverse(PairList& list);
 
@@ -212,11 +264,8 @@ PairList build_cell_list(const Eigen::Matrix3Xd& x, const std::vector<std::int32
     auto& out = buffers[t];
     out.resize(static_cast<std::size_t>(a1 - a0) * 4 + 64);
     std::size_t len = 0;
-    // The candidate block of the current cell, padded with four candidates that no distance
-    // test passes (an infinite position: an infinite or NaN square).
-    std::vector<double> bx, by, bz;
-    std::vector<std::int32_t> bj;
-    std::int64_t block_cell = -1, block_len = 0;
+    Block block;  // the current cell's
+    std::int64_t block_cell = -1;
     auto fill_block = [&](std::int64_t c) {
       std::array<std::array<std::int64_t, 2>, 5> ranges{};
       int n_ranges = 0;
@@ -234,9 +283,9 @@ PairList build_cell_list(const Eigen::Matrix3Xd& x, const std::vector<std::int32
       for (std::int64_t y = cy - 1; y <= cy + 1; ++y) row(y, cz + 1);
       std::int64_t total = 0;
       for (int r = 0; r < n_ranges; ++r) total += ranges[r][1] - ranges[r][0];
-      if (static_cast<std::int64_t>(bj.size()) < total + 7) {  // (+ 3: the copies' overrun, + 4: the padding)
+      if (static_cast<std::int64_t>(block.j.size()) < total + 7) {  // (+ 3: the copies' overrun, + 4: the padding)
         const auto size = static_cast<std::size_t>(2 * total + 64);
-        bx.resize(size), by.resize(size), bz.resize(size), bj.resize(size);
+        block.x.resize(size), block.y.resize(size), block.z.resize(size), block.j.resize(size);
       }
       // Four at a time (fixed-size copies, which compile to vector moves, where a call of
       // memmove per short range costs more): a range's last four may carry up to three entries
@@ -245,65 +294,26 @@ PairList build_cell_list(const Eigen::Matrix3Xd& x, const std::vector<std::int32
       for (int r = 0; r < n_ranges; ++r) {
         const auto [k0, k1] = ranges[r];
         for (std::int64_t k = k0, b = o; k < k1; k += 4, b += 4) {
-          std::memcpy(bx.data() + b, sx.data() + k, 4 * sizeof(double));
-          std::memcpy(by.data() + b, sy.data() + k, 4 * sizeof(double));
-          std::memcpy(bz.data() + b, sz.data() + k, 4 * sizeof(double));
-          std::memcpy(bj.data() + b, in_cell.data() + k, 4 * sizeof(std::int32_t));
+          std::memcpy(block.x.data() + b, sx.data() + k, 4 * sizeof(double));
+          std::memcpy(block.y.data() + b, sy.data() + k, 4 * sizeof(double));
+          std::memcpy(block.z.data() + b, sz.data() + k, 4 * sizeof(double));
+          std::memcpy(block.j.data() + b, in_cell.data() + k, 4 * sizeof(std::int32_t));
         }
         o += k1 - k0;
       }
       const double far = std::numeric_limits<double>::infinity();
-      for (int p = 0; p < 4; ++p) bx[o + p] = by[o + p] = bz[o + p] = far, bj[o + p] = 0;
+      for (int p = 0; p < 4; ++p) block.x[o + p] = block.y[o + p] = block.z[o + p] = far, block.j[o + p] = 0;
       block_cell = c;
-      block_len = total;
+      block.len = total;
     };
     for (std::int64_t a = a0; a < a1; ++a) {
       const std::int64_t c = sorted_cell[a];
       if (c != block_cell) fill_block(c);
-      const std::int32_t i = in_cell[a];
-      const bool wall_i = i >= ng32;
       // the candidates after a: from its place in its own cell to the block's end
-      const auto k0 = static_cast<std::int32_t>(a - cell_start[c] + 1), k1 = static_cast<std::int32_t>(block_len);
-      const auto room = static_cast<std::size_t>(k1 - k0) + 4;  // (the vector loop stores four pairs at a time)
+      const auto k0 = static_cast<std::int32_t>(a - cell_start[c] + 1);
+      const auto room = static_cast<std::size_t>(block.len - k0) + 4;
       if (len + room > out.size()) out.resize(2 * out.size() + room);
-      std::array<std::int32_t, 2>* dst = out.data();
-      std::size_t n_found = len;
-      std::int32_t k = k0;
-#if defined(__AVX2__)
-      {
-        const __m256d xi0 = _mm256_set1_pd(sx[a]), xi1 = _mm256_set1_pd(sy[a]), xi2 = _mm256_set1_pd(sz[a]),
-                      cut2 = _mm256_set1_pd(c2);
-        const __m128i iv = _mm_set1_epi32(i), last_grain = _mm_set1_epi32(ng32 - 1);
-        const __m128i keep_wall = wall_i ? _mm_set1_epi32(-1) : _mm_setzero_si128();
-        for (; k < k1; k += 4) {
-          const __m256d d0 = _mm256_sub_pd(xi0, _mm256_loadu_pd(bx.data() + k));
-          const __m256d d1 = _mm256_sub_pd(xi1, _mm256_loadu_pd(by.data() + k));
-          const __m256d d2 = _mm256_sub_pd(xi2, _mm256_loadu_pd(bz.data() + k));
-          const __m256d q =  // (d0^2 + d1^2) + d2^2, as below
-              _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(d0, d0), _mm256_mul_pd(d1, d1)), _mm256_mul_pd(d2, d2));
-          const __m128i j = _mm_loadu_si128(reinterpret_cast<const __m128i*>(bj.data() + k));
-          // wall-wall: i and j both beyond the grains
-          const __m128i ww = _mm_and_si128(keep_wall, _mm_cmpgt_epi32(j, last_grain));
-          const int near = _mm256_movemask_pd(_mm256_cmp_pd(q, cut2, _CMP_LT_OQ)) &
-                           ~_mm_movemask_ps(_mm_castsi128_ps(ww)) & 0xf;
-          const __m256i ij = _mm256_setr_m128i(_mm_unpacklo_epi32(iv, j), _mm_unpackhi_epi32(iv, j));
-          const __m256i packed = _mm256_permutevar8x32_epi32(
-              ij, _mm256_load_si256(reinterpret_cast<const __m256i*>(kPackPairs[near].data())));
-          _mm256_storeu_si256(reinterpret_cast<__m256i*>(dst + n_found), packed);
-          n_found += static_cast<std::size_t>(__builtin_popcount(static_cast<unsigned>(near)));
-        }
-      }
-#endif
-      // (Without AVX2, one at a time.) Every candidate is written and kept (the length advances)
-      // only when it is a pair: no branch on the comparison, which most candidates fail at random.
-      const double xi0 = sx[a], xi1 = sy[a], xi2 = sz[a];
-      for (; k < k1; ++k) {
-        const std::int32_t j = bj[k];
-        const double d0 = xi0 - bx[k], d1 = xi1 - by[k], d2 = xi2 - bz[k];
-        dst[n_found] = {i, j};
-        n_found += static_cast<std::size_t>((d0 * d0 + d1 * d1 + d2 * d2 < c2) & !(wall_i & (j >= ng32)));
-      }
-      len = n_found;
+      len += pairs_in_block(block, k0, in_cell[a], sx[a], sy[a], sz[a], ng32, c2, out.data() + len);
     }
     out.resize(len);
   }
