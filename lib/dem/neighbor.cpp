@@ -256,7 +256,8 @@ PairList build_cell_list(const Eigen::Matrix3Xd& x, const std::vector<std::int32
   std::vector<double> sx(members.size() + 3), sy(members.size() + 3), sz(members.size() + 3);
 #pragma omp parallel
   {
-    const auto [threads, t] = this_team();
+    const Team team = this_team();
+    const int threads = team.size, t = team.me;
     const std::int64_t a0 = n_sorted * t / threads, a1 = n_sorted * (t + 1) / threads;
     for (std::int64_t a = a0; a < a1; ++a) sx[a] = x(0, in_cell[a]), sy[a] = x(1, in_cell[a]), sz[a] = x(2, in_cell[a]);
 #pragma omp single

@@ -116,7 +116,8 @@ void RangeSplit::integrate(System& s, StepWork& work) {
   using Clock = std::chrono::steady_clock;
 #pragma omp parallel
   {
-    const auto [team, me] = this_team();
+    const Team this_thread = this_team();
+    const int team = this_thread.size, me = this_thread.me;
     for (int c = me; c < ranges; c += team) {
       const auto t0 = Clock::now();
       work.integrate(cuts[c], cuts[c + 1], me);

@@ -4,7 +4,7 @@ namespace gj::dem {
 
 TrajectoryWriter::TrajectoryWriter(io::OutputFile& out, const System& s, bool virial, bool virial_wall,
                                    bool float32, bool reopen)
-    : out_(out), virial_(virial), virial_wall_(virial_wall) {
+    : virial_(virial), virial_wall_(virial_wall) {
   const auto ng = static_cast<h5::Size>(s.n_grains), nw = static_cast<h5::Size>(s.n_wall);
   const h5::Storage fs = float32 ? h5::Storage::f32 : h5::Storage::f64;
   h5::Id root = out.root();

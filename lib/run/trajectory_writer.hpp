@@ -50,7 +50,6 @@ class TrajectoryWriter {
   void write(const std::vector<ScatterRecord>& recs);
   void write(const Frame& f);
 
-  io::OutputFile& out_;
   bool virial_, virial_wall_;
   io::TimeElement pos_, vel_, spin_, state_, vir_, wpos_, wvel_;
   io::TimeElement ke_, wke_, contacts_, overlap_, force_, flight_;
