@@ -7,12 +7,15 @@
 # median wall time of each over REPEAT rounds, and the median over rounds of each speed against
 # --threads 1 in the same round; the target is that two threads (adaptive) are at least 0.95x as
 # fast as one on the busy machine, and as fast as before (fixed) on the quiet one.
+# The runs write a frame every FRAME_DT (demrun's default, 1), so that the work between steps
+# (each frame's copy, the dormant grains brought up to date) is timed as a user's run meets it.
 # Not part of ctest. Environment: BIN (build/bin), T_END (100), REPEAT (3), BUSY (1), QUIET (1),
-# WORK (scratch folder; jet.h5 and wall.h5 there are reused), DT (--dt, default demrun's).
+# WORK (scratch folder; jet.h5 and wall.h5 there are reused), DT (--dt, default demrun's),
+# FRAME_DT (1).
 set -euo pipefail
 die() { echo "busy_core: $*" >&2; exit 1; }
 BIN=$(cd "${BIN:-build/bin}" 2>/dev/null && pwd) || die "no ${BIN:-build/bin} (build the tools, or set BIN)"
-T_END=${T_END:-100}; REPEAT=${REPEAT:-3}; BUSY=${BUSY:-1}; QUIET=${QUIET:-1}
+T_END=${T_END:-100}; REPEAT=${REPEAT:-3}; BUSY=${BUSY:-1}; QUIET=${QUIET:-1}; FRAME_DT=${FRAME_DT:-1}
 WORK=${WORK:-$(mktemp -d)}; WORK=$(mkdir -p "$WORK" && cd "$WORK" && pwd)
 [ "$(nproc)" -ge 2 ] || die "needs two cores (nproc: $(nproc))"
 command -v taskset >/dev/null || die "needs taskset (util-linux)"
@@ -25,14 +28,14 @@ stop_spinner() { [ -z "$spinner" ] || { kill "$spinner" 2>/dev/null || true; wai
 trap stop_spinner EXIT
 run() {  # THREADS POLICY: prints the wall time, and demrun's summary line of steps on one thread
   /usr/bin/time -f "%e" -o time.txt "$BIN/demrun" --jet jet.h5 --wall wall.h5 --t-end "$T_END" --threads "$1" \
-    --thread-policy "$2" --progress log --frame-dt 25 "${extra[@]}" -o traj.h5 2> log.txt \
+    --thread-policy "$2" --progress log --frame-dt "$FRAME_DT" "${extra[@]}" -o traj.h5 2> log.txt \
     || die "demrun failed: $(tail -1 log.txt)"
   local alone; alone=$(grep -o '[0-9]* steps on one thread, which' log.txt | cut -d' ' -f1 || true)
   echo "$(cat time.txt) ${alone:-0}"
 }
 cases=("1 fixed" "2 adaptive" "2 fixed")
 median() { sort -g | awk '{a[NR]=$1} END {print a[int((NR+1)/2)]}'; }
-echo "busy_core: standard scene to t = $T_END, $REPEAT rounds, $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | xargs)"
+echo "busy_core: standard scene to t = $T_END, a frame every $FRAME_DT, $REPEAT rounds, $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | xargs)"
 for machine in busy quiet; do
   [ "$machine" = quiet ] && [ "$QUIET" != 1 ] && continue
   declare -A times=() ratios=() alone=()

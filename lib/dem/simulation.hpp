@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "core/particles.hpp"
+#include "core/threads.hpp"
 #include "core/wall.hpp"
 #include "dem/dormant.hpp"
 #include "dem/engine.hpp"
@@ -59,6 +60,11 @@ class Simulation {
   // one thread the run measures faster (team_choice.hpp; demrun's --thread-policy adaptive).
   void set_team_choice(const TeamChoice& choice) { team_choice_ = choice; }
   [[nodiscard]] const TeamChoice& team_choice() const { return team_choice_; }
+  // The threads for work on the state between steps (bringing the dormant grains up to date, a
+  // frame's copy and virial): the team while the steps run on it, one thread while the team
+  // choice has found one faster. With a core busy elsewhere, a region on the team there would
+  // wait for that core's turn (docs/PERFORMANCE.md, "A busy machine").
+  [[nodiscard]] int threads_between_steps() const { return team_choice_.team() ? max_threads() : 1; }
   void run_until(double t_end);  // steps while time < t_end - dt/2 and grains are in flight
 
   // The state. The dormant grains' positions are brought up to date first (they move only when
@@ -140,7 +146,10 @@ class Simulation {
   // The overlap a wake may leave between a woken grain and one awake before: released, it gives
   // the pair a relative velocity of wake_tol |u0| (undamped, reduced mass m/2: the law says).
   [[nodiscard]] double wake_overlap() const { return law_->overlap_for_speed(p_.wake_tol * dormant_.speed()); }
-  void sync_dormant() { dormant_.sync(s_); }
+  void sync_dormant() {
+    const ThreadLimit limit(threads_between_steps());
+    dormant_.sync(s_);
+  }
   void check_guards() const;
 
   DemParams::Resolved p_;

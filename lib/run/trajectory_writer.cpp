@@ -1,5 +1,7 @@
 #include "run/trajectory_writer.hpp"
 
+#include "core/threads.hpp"
+
 namespace gj::dem {
 
 TrajectoryWriter::TrajectoryWriter(io::OutputFile& out, const System& s, bool virial, bool virial_wall,
@@ -59,6 +61,7 @@ TrajectoryWriter::TrajectoryWriter(io::OutputFile& out, const System& s, bool vi
 }
 
 void TrajectoryWriter::frame(const Simulation& sim) {
+  const ThreadLimit limit(sim.threads_between_steps());
   const System& s = sim.system();
   auto f = std::make_shared<Frame>();
   f->step = s.step;

@@ -472,6 +472,44 @@ TEST_CASE("steps moved between the team and one thread by the team choice: bitwi
 #endif
 }
 
+TEST_CASE("work between steps runs on the threads the team choice has chosen", "[physics][threads]") {
+#ifdef _OPENMP
+  // Bringing the dormant grains up to date and copying a frame run between steps: on the team
+  // while the steps run on it, on one thread while the team choice has found one faster (with a
+  // core busy elsewhere, a region on the team would wait for that core's turn).
+  const auto scene = small_scene(2);
+  const auto resolved = DemParams{}.resolve(true);
+  omp_set_num_threads(2);
+  {
+    Simulation sim(resolved, scene.grains, scene.wall, Zone{9.5, -5});
+    sim.set_team_choice(TeamChoice(false));
+    CHECK(sim.threads_between_steps() == 2);  // fixed: always the team
+  }
+  Simulation sim(resolved, scene.grains, scene.wall, Zone{9.5, -5});
+  sim.set_min_pairs_per_thread(0);
+  TeamChoice::Settings flip;  // every trial wins: the choice changes every few blocks
+  flip.block = 7;
+  flip.first_stretch = flip.after_change = flip.longest = 3;
+  flip.margin = -1e9;
+  sim.set_team_choice(TeamChoice(true, flip));
+  CHECK(sim.threads_between_steps() == 1);  // an adaptive run starts on one thread
+  int on_team = 0, alone = 0;
+  for (int k = 0; k < 300; ++k) {
+    sim.step();
+    const int expected = sim.team_choice().team() ? 2 : 1;
+    CHECK(sim.threads_between_steps() == expected);
+    (expected == 2 ? on_team : alone) += 1;
+    (void)sim.system();  // (the dormant grains brought up to date under that limit)
+    CHECK(gj::max_threads() == 2);  // and the setting restored after it
+  }
+  CHECK(on_team > 50);
+  CHECK(alone > 50);
+  omp_set_num_threads(1);
+#else
+  SUCCEED("built without OpenMP: one thread only");
+#endif
+}
+
 TEST_CASE("AB2's runs split in place as grains scatter: the run of runs remade at every step", "[physics][determinism]") {
   // A scattering splits the runs of consecutive active particles in place (Runs::leave,
   // dem/integrate.cpp); a caller taking the writable system() makes the next step remake them
