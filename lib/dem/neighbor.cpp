@@ -84,7 +84,6 @@ std::size_t pairs_in_block(const Block& b, std::int32_t k0, std::int32_t i, doub
   return n_found;
 }
 
-
 void reverse_index(PairList& list);
 void fill_reverse(PairList& list);
 

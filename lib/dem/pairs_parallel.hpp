@@ -88,8 +88,8 @@ class ParallelPairs {
       const PassView s = shared;
       const double dt = step_dt;
       const char* direct = direct_of;
-      const Team this_thread = this_team();
-      const int team = this_thread.size, me = this_thread.me;
+      const Team in_team = this_team();
+      const int team = in_team.size, me = in_team.me;
       // The stage handed in (step_and_compute): the step's integration, each thread taking the
       // particles of its own ranges (range 0 the wall first) in ascending order and telling
       // how far it has come (ready), so that the pair passes below wait only for what they read.

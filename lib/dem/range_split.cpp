@@ -116,8 +116,8 @@ void RangeSplit::integrate(System& s, StepWork& work) {
   using Clock = std::chrono::steady_clock;
 #pragma omp parallel
   {
-    const Team this_thread = this_team();
-    const int team = this_thread.size, me = this_thread.me;
+    const Team in_team = this_team();
+    const int team = in_team.size, me = in_team.me;
     for (int c = me; c < ranges; c += team) {
       const auto t0 = Clock::now();
       work.integrate(cuts[c], cuts[c + 1], me);
