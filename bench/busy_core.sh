@@ -5,17 +5,19 @@
 # --threads 1, --threads 2 with --thread-policy adaptive (the default) and --threads 2 with
 # --thread-policy fixed; then the same three with no loop (a quiet machine, QUIET=1). Prints the
 # median wall time of each over REPEAT rounds, and the median over rounds of each speed against
-# --threads 1 in the same round; the target is that two threads (adaptive) are at least 0.95x as
-# fast as one on the busy machine, and as fast as before (fixed) on the quiet one.
+# --threads 1 in the same round, and each round's figures; the target is that two threads
+# (adaptive) are at least 0.95x as fast as one on the busy machine, and as fast as before (fixed)
+# on the quiet one. Seven rounds by default: on the busy machine single rounds spread over
+# 0.83-1.06x (docs/PERFORMANCE.md, "A busy machine"), which the median of three follows too closely.
 # The runs write a frame every FRAME_DT (demrun's default, 1), so that the work between steps
 # (each frame's copy, the dormant grains brought up to date) is timed as a user's run meets it.
-# Not part of ctest. Environment: BIN (build/bin), T_END (100), REPEAT (3), BUSY (1), QUIET (1),
+# Not part of ctest. Environment: BIN (build/bin), T_END (100), REPEAT (7), BUSY (1), QUIET (1),
 # WORK (scratch folder; jet.h5 and wall.h5 there are reused), DT (--dt, default demrun's),
 # FRAME_DT (1).
 set -euo pipefail
 die() { echo "busy_core: $*" >&2; exit 1; }
 BIN=$(cd "${BIN:-build/bin}" 2>/dev/null && pwd) || die "no ${BIN:-build/bin} (build the tools, or set BIN)"
-T_END=${T_END:-100}; REPEAT=${REPEAT:-3}; BUSY=${BUSY:-1}; QUIET=${QUIET:-1}; FRAME_DT=${FRAME_DT:-1}
+T_END=${T_END:-100}; REPEAT=${REPEAT:-7}; BUSY=${BUSY:-1}; QUIET=${QUIET:-1}; FRAME_DT=${FRAME_DT:-1}
 WORK=${WORK:-$(mktemp -d)}; WORK=$(mkdir -p "$WORK" && cd "$WORK" && pwd)
 [ "$(nproc)" -ge 2 ] || die "needs two cores (nproc: $(nproc))"
 command -v taskset >/dev/null || die "needs taskset (util-linux)"
@@ -58,6 +60,11 @@ for machine in busy quiet; do
     q=$(tr ' ' '\n' <<< "${ratios[$c]}" | grep . | median)
     printf "  %-22s %-10s %-22s %s\n" "--threads ${c% *} ${c#* }" "$m" "$(printf %.2fx "$q")" "${alone[$c]}"
     [ "$c" = "2 adaptive" ] && [ "$machine" = busy ] && target=$q
+  done
+  # (each round's figures, for the spread behind the medians)
+  for c in "${cases[@]}"; do
+    printf "  %-22s wall_s: %s; speed: %s\n" "--threads ${c% *} ${c#* }" "${times[$c]% }" \
+      "$(for q in ${ratios[$c]}; do printf "%.2fx " "$q"; done | sed 's/ $//')"
   done
 done
 echo
