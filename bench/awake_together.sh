@@ -28,15 +28,9 @@ for t in demrun jetgen wallgen; do [ -x "$BIN/$t" ] || die "no $BIN/$t (build fi
 "$PYTHON" -c "import h5py, numpy" 2>/dev/null || die "needs python3-h5py and python3-numpy (bash pipelines/install-deps.sh)"
 command -v taskset >/dev/null || die "needs taskset (apt-get install util-linux)"
 WORK=${WORK:-$(mktemp -d)}; mkdir -p "$WORK"; cd "$WORK"
-DT=0.002
-ck="ck$T_FROM.h5"
-[ -e jet.h5 ] || "$BIN/jetgen" --diameter 10 --length 200 --fill 0.9 --seed 11 -o jet.h5 >/dev/null
-[ -e wall.h5 ] || "$BIN/wallgen" --diameter 22 -o wall.h5 >/dev/null
-if [ ! -e "$ck" ]; then
-  echo "awake_together: the standard scene to t = $T_FROM for the window's checkpoint (once per WORK)" >&2
-  "$BIN/demrun" --jet jet.h5 --wall wall.h5 --dt "$DT" --t-end "$T_FROM" --frame-dt 25 --threads 1 \
-    --progress none --checkpoint "$ck" -o to-start.h5 || die "the run to t = $T_FROM failed"
-fi
+# shellcheck source=bench/standard_window.sh
+. "$HERE/standard_window.sh"
+standard_window "$BIN" "$T_FROM"
 "$PYTHON" "$HERE/awake_together.py" write "$ck" together.h5 order.npy
 t_end=$("$PYTHON" -c "print($T_FROM + $WINDOW)")
 t_one=$("$PYTHON" -c "print($T_FROM + $DT)")

@@ -18,9 +18,10 @@
 #
 # Environment: BIN (build/bin), WORK (scratch folder: jet.h5, wall.h5 and the checkpoint are
 # made there once and reused), T_FROM (100), WINDOW (5, in d/u0: 2,500 steps), REPEAT (5),
-# CC (cc, for the clock's loop). Needs valgrind, taskset and /usr/bin/time.
+# CC (cc, for the clock's loop). Needs valgrind and taskset.
 set -euo pipefail
 die() { echo "instructions: $*" >&2; exit 1; }
+HERE=$(cd "$(dirname "$0")" && pwd)
 BIN=${BIN:-build/bin}; BIN=$(realpath "$BIN")
 T_FROM=${T_FROM:-100}; WINDOW=${WINDOW:-5}; REPEAT=${REPEAT:-5}; CC=${CC:-cc}
 PYTHON=${PYTHON:-/usr/bin/python3}
@@ -28,18 +29,11 @@ for t in demrun jetgen wallgen; do [ -x "$BIN/$t" ] || die "no $BIN/$t (build fi
 command -v valgrind >/dev/null || die "needs valgrind (apt-get install valgrind)"
 command -v callgrind_annotate >/dev/null || die "needs callgrind_annotate (apt-get install valgrind)"
 command -v taskset >/dev/null || die "needs taskset (apt-get install util-linux)"
-[ -x /usr/bin/time ] || die "needs /usr/bin/time (apt-get install time)"
 command -v "$CC" >/dev/null || die "needs a C compiler for the clock's loop (CC, default cc)"
 WORK=${WORK:-$(mktemp -d)}; mkdir -p "$WORK"; cd "$WORK"
-DT=0.002
-ck="ck$T_FROM.h5"
-[ -e jet.h5 ] || "$BIN/jetgen" --diameter 10 --length 200 --fill 0.9 --seed 11 -o jet.h5 >/dev/null
-[ -e wall.h5 ] || "$BIN/wallgen" --diameter 22 -o wall.h5 >/dev/null
-if [ ! -e "$ck" ]; then
-  echo "instructions: the standard scene to t = $T_FROM for the window's checkpoint (once per WORK)" >&2
-  "$BIN/demrun" --jet jet.h5 --wall wall.h5 --dt "$DT" --t-end "$T_FROM" --frame-dt 25 --threads 1 \
-    --progress none --checkpoint "$ck" -o to-start.h5 || die "the run to t = $T_FROM failed"
-fi
+# shellcheck source=bench/standard_window.sh
+. "$HERE/standard_window.sh"
+standard_window "$BIN" "$T_FROM"
 t_end=$("$PYTHON" -c "print($T_FROM + $WINDOW)")
 t_one=$("$PYTHON" -c "print($T_FROM + $DT)")
 steps=$("$PYTHON" -c "print(round($WINDOW / $DT) - 1)")  # (the start-up run takes one step)
@@ -55,11 +49,13 @@ callgrind_annotate --inclusive=no --threshold=100 cg-window.out >window.txt
 callgrind_annotate --inclusive=no --threshold=100 cg-start.out >start.txt
 
 # The times: the window and the start-up in turn, pinned to core 0.
+rm -f window.times start.times
 for r in $(seq "$REPEAT"); do
-  taskset -c 0 /usr/bin/time -f "%e" -a -o window.times "$BIN/demrun" --resume "$ck" --t-end "$t_end" \
-    --threads 1 --progress none -o w.h5 >/dev/null
-  taskset -c 0 /usr/bin/time -f "%e" -a -o start.times "$BIN/demrun" --resume "$ck" --t-end "$t_one" \
-    --threads 1 --progress none -o s.h5 >/dev/null
+  for end in "window $t_end" "start $t_one"; do
+    t0=$(date +%s%N)
+    taskset -c 0 "$BIN/demrun" --resume "$ck" --t-end "${end#* }" --threads 1 --progress none -o t.h5 >/dev/null
+    echo "$(( $(date +%s%N) - t0 ))" >>"${end% *}.times"
+  done
 done
 # The clock: 2e9 dependent additions, one per cycle.
 cat >clock.c <<'EOF'
@@ -109,7 +105,7 @@ def counts(path):
 tw, bw = counts("window.txt")
 ts, bs = counts("start.txt")
 per_step = (tw - ts) / steps
-med = lambda f: statistics.median(float(x) for x in open(f).read().split())
+med = lambda f: statistics.median(1e-9 * int(x) for x in open(f).read().split())
 sec = (med("window.times") - med("start.times")) / steps
 print(f"instructions: {steps} steps of the standard scene from its checkpoint, one thread ({sys.argv[3]})")
 print(f"  {'part':44s} {'instructions per step':>22s} {'share':>7s}")
