@@ -12,6 +12,8 @@ grains (every dormant grain lies above, and after, every awake one), so a step a
 and every sum in the same order, and the runs from the two files agree bit for bit. The
 inactive grains (scattered) go last: no step reads them.
 """
+import os
+import shutil
 import sys
 
 import h5py
@@ -27,17 +29,20 @@ def fail(msg):
 
 
 def write(src, out, order_path):
-    import shutil
-    shutil.copyfile(src, out)
-    with h5py.File(out, "r+") as f:
+    with h5py.File(src, "r") as f:
         if "checkpoint" not in f:
             fail(f"{src}: not a demrun checkpoint (no /checkpoint)")
+    part = out + ".part"  # (renamed once complete)
+    shutil.copyfile(src, part)
+    with h5py.File(part, "r+") as f:
         c = f["checkpoint"]
         ng = c["dormant"].shape[0]
         active = c["active"][:ng].astype(bool)
         dormant = c["dormant"][:].astype(bool) & active
         awake, asleep, gone = np.where(active & ~dormant)[0], np.where(dormant)[0], np.where(~active)[0]
         if len(awake) and len(asleep) and awake.max() > asleep.min():
+            f.close()
+            os.remove(part)
             fail("a dormant grain lies before an awake one: renumbering would change the order of the sums")
         order = np.concatenate([awake, asleep, gone])
         new_of = np.empty(ng, dtype=np.int64)
@@ -64,6 +69,7 @@ def write(src, out, order_path):
         print(f"{len(awake)} awake grains in {runs(awake)} runs of consecutive indices, then in 1; "
               f"{len(asleep)} dormant, {len(gone)} inactive")
     np.save(order_path, order)
+    os.replace(part, out)
 
 
 def compare(a_path, b_path, order_path):
