@@ -77,7 +77,9 @@ ghz=$(taskset -c 0 ./clock)
 "$PYTHON" - "$steps" "$ghz" "$(basename "$BIN")" <<'EOF'
 import re, statistics, sys
 steps, ghz = int(sys.argv[1]), float(sys.argv[2])
-# the parts of a step, by the functions that issue their instructions (first match wins)
+# the parts of a step, by the functions that issue their instructions (first match wins; libc's
+# fills and copies count with the builds, whose arrays are most of them: 0.9 of the window's fills
+# by callgrind's callers)
 parts = [
     ("contacts (four-contact law, gathers, sums)", r"slot_contacts4|pair_contact|contact4"),
     ("distance tests and closing sums", r"SerialPairs<.*>::run|list_near"),

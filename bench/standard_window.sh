@@ -1,7 +1,8 @@
 # Sourced by the benchmarks that time a window of the standard scene from its checkpoint
 # (bench/instructions.sh, bench/awake_together.sh): in the current folder, the standard jet and
 # target, and the checkpoint of the standard run at time $1, each made once and then reused.
-#   standard_window BIN T_FROM     sets ck (the checkpoint's file name) and DT (the time step)
+#   standard_window BIN T_FROM     sets ck (the checkpoint's file name) and DT (the time step);
+#                                  on failure calls the caller's die
 standard_window() {
   local bin=$1 t_from=$2
   DT=0.002
