@@ -4,11 +4,13 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
+#include <numeric>
 #include <stdexcept>
 
 #include "core/error.hpp"
@@ -19,8 +21,12 @@ namespace gj::dem {
 
 namespace {
 
-void write_matrix(h5::Id g, const std::string& name, const Eigen::Matrix3Xd& m) {
-  h5::write_dataset(g, name, m.data(), {static_cast<h5::Size>(m.cols()), 3});
+// The columns of m (grains, then wall particles) with the grains in the input's order
+// (System::input_index), as a checkpoint stores them.
+void write_matrix(h5::Id g, const std::string& name, const Eigen::Matrix3Xd& m, const std::vector<std::int32_t>& index) {
+  Eigen::Matrix3Xd out = m;
+  for (std::size_t k = 0; k < index.size(); ++k) out.col(index[k]) = m.col(static_cast<Eigen::Index>(k));
+  h5::write_dataset(g, name, out.data(), {static_cast<h5::Size>(out.cols()), 3});
 }
 
 void write_checkpoint(const std::string& path, const io::OutputFile& traj, const Simulation& sim,
@@ -33,27 +39,46 @@ void write_checkpoint(const std::string& path, const io::OutputFile& traj, const
   for (const char* tool : {"jetgen", "wallgen", "demrun"})
     if (h5::exists(src, tool)) h5::copy(src, tool, dst, tool);
   const System& s = sim.system();
+  // Everything per grain in the input's order (the run may have renumbered its grains).
+  const auto& index = s.input_index;
   h5::Handle g = h5::create_group(ck.root(), "checkpoint");
-  write_matrix(g, "x", s.x);
-  write_matrix(g, "v", s.v);
-  write_matrix(g, "a", s.a);
-  write_matrix(g, "a_prev", s.a_prev);
-  write_matrix(g, "v_prev", s.v_prev);
+  write_matrix(g, "x", s.x, index);
+  write_matrix(g, "v", s.v, index);
+  write_matrix(g, "a", s.a, index);
+  write_matrix(g, "a_prev", s.a_prev, index);
+  write_matrix(g, "v_prev", s.v_prev, index);
   if (s.has_spin) {
-    write_matrix(g, "w", s.w);
-    write_matrix(g, "alpha", s.alpha);
-    write_matrix(g, "alpha_prev", s.alpha_prev);
+    write_matrix(g, "w", s.w, index);
+    write_matrix(g, "alpha", s.alpha, index);
+    write_matrix(g, "alpha_prev", s.alpha_prev, index);
   }
   std::vector<std::int8_t> active(s.active.begin(), s.active.end());
+  for (std::size_t k = 0; k < index.size(); ++k) active[static_cast<std::size_t>(index[k])] = s.active[k];
   h5::write_dataset(g, "active", active.data(), {active.size()}, {h5::Storage::i8, true});
   const auto wake = sim.wake_state();
-  std::vector<std::int8_t> dormant(wake.dormant.begin(), wake.dormant.end());
+  std::vector<std::int8_t> dormant(wake.dormant.size());
+  for (std::size_t k = 0; k < index.size(); ++k) dormant[static_cast<std::size_t>(index[k])] = wake.dormant[k];
   h5::write_dataset(g, "dormant", dormant.data(), {dormant.size()}, {h5::Storage::i8, true});
   std::vector<std::array<std::int32_t, 2>> pairs;
   std::vector<double> springs;
   sim.contact_history(pairs, springs);
+  const auto ng = static_cast<std::int32_t>(s.n_grains);
+  std::vector<std::size_t> order(pairs.size());  // the pairs in their input numbers, sorted
+  for (auto& [i, j] : pairs) {
+    i = index[static_cast<std::size_t>(i)];
+    if (j < ng) j = index[static_cast<std::size_t>(j)];
+  }
+  std::iota(order.begin(), order.end(), std::size_t{0});
+  std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return pairs[a] < pairs[b]; });
+  const auto h = pairs.empty() ? 0 : springs.size() / pairs.size();
   std::vector<std::int64_t> flat;
-  for (const auto& [i, j] : pairs) flat.insert(flat.end(), {i, j});
+  std::vector<double> sorted_springs;
+  for (const std::size_t m : order) {
+    flat.insert(flat.end(), {pairs[m][0], pairs[m][1]});
+    sorted_springs.insert(sorted_springs.end(), springs.begin() + static_cast<std::ptrdiff_t>(m * h),
+                          springs.begin() + static_cast<std::ptrdiff_t>((m + 1) * h));
+  }
+  springs = std::move(sorted_springs);
   h5::write_dataset(g, "pairs", flat.data(), {pairs.size(), 2}, {h5::Storage::i64, true});
   h5::write_dataset(g, "springs", springs.data(), {pairs.size(), 3});
   Parameters p;

@@ -65,6 +65,11 @@ class DormantCrystal {
   // of every woken grain with a particle awake before is down to `tolerated` (the new list's pairs).
   std::vector<char> release(System& s, double h_front);
   void settle(System& s, const std::vector<char>& woken, double tolerated);
+  // The grains renumbered (Simulation's renumbering): grain i is grain new_of[i] now, and the
+  // order of the dormant ones is kept.
+  void renumber(const std::vector<std::int32_t>& new_of) {
+    for (auto& i : list_) i = new_of[static_cast<std::size_t>(i)];
+  }
   // Grains that scattered (inactive now) leave the crystal.
   void forget_scattered(const System& s);
 

@@ -19,7 +19,7 @@ bool Scattering::scatter(System& s, const std::vector<std::int32_t>& leaving) {
       from_dormant = true;
     }
     --in_flight_;
-    records_.push_back({i, s.time, s.x.col(i), s.v.col(i)});
+    records_.push_back({s.input_index[static_cast<std::size_t>(i)], s.time, s.x.col(i), s.v.col(i)});
     freeze(s, i);
   }
   return from_dormant;

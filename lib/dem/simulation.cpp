@@ -1,6 +1,7 @@
 #include "dem/simulation.hpp"
 
 #include <algorithm>
+#include <numeric>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -41,6 +42,8 @@ Simulation::Simulation(const DemParams::Resolved& params, const ParticleSet& gra
   s_.active.assign(n, 1);
   s_.state.assign(ng, 0);
   s_.dormant.assign(ng, 0);
+  s_.input_index.resize(static_cast<std::size_t>(ng));
+  std::iota(s_.input_index.begin(), s_.input_index.end(), 0);
   scattering_.count(s_);
   rebuild_list();
   compute_forces();
@@ -69,6 +72,46 @@ void Simulation::rebuild_list() {
   times_.builds += std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
 }
 
+// The grains that have scattered move after all the others, and each group keeps its order, so
+// every grain in flight, awake or dormant, keeps its place relative to the others: each row of
+// the next list, each pair's order of additions and every sum over the grains in flight come
+// out as they would have, bitwise. The awake grains then lie in few runs of consecutive indices
+// (at t = 100 of the standard scene, in one run instead of 511: the integration steps each run
+// at once, and the step reads their data from fewer stretches of memory). Called just before a
+// build (whose new list has no scattered grain): carry_contacts() reads the old list through
+// the two maps. `found` holds grain indices of this step: renumbered too.
+void Simulation::renumber(Scan& found) {
+  const Eigen::Index ng = s_.n_grains;
+  std::vector<std::int32_t> old_of;  // the old index of each new one
+  old_of.reserve(static_cast<std::size_t>(ng));
+  for (Eigen::Index i = 0; i < ng; ++i)
+    if (s_.active[i]) old_of.push_back(static_cast<std::int32_t>(i));
+  const auto in_flight = static_cast<std::int32_t>(old_of.size());
+  if (in_flight == 0 || old_of.back() == in_flight - 1) return;  // (already together)
+  for (Eigen::Index i = 0; i < ng; ++i)
+    if (!s_.active[i]) old_of.push_back(static_cast<std::int32_t>(i));
+  std::vector<std::int32_t> new_of(static_cast<std::size_t>(ng));
+  for (std::int32_t k = 0; k < ng; ++k) new_of[old_of[k]] = k;
+  Eigen::Matrix3Xd moved(3, ng);
+  auto columns = [&](Eigen::Matrix3Xd& m) {
+    for (std::int32_t k = 0; k < ng; ++k) moved.col(k) = m.col(old_of[k]);
+    m.leftCols(ng) = moved;
+  };
+  for (Eigen::Matrix3Xd* m : {&s_.x, &s_.v, &s_.a, &s_.a_prev, &s_.v_prev}) columns(*m);
+  if (s_.has_spin)
+    for (Eigen::Matrix3Xd* m : {&s_.w, &s_.alpha, &s_.alpha_prev}) columns(*m);
+  auto entries = [&](auto& v) {
+    const auto was = v;
+    for (std::int32_t k = 0; k < ng; ++k) v[k] = was[old_of[k]];
+  };
+  entries(s_.active), entries(s_.state), entries(s_.dormant), entries(s_.input_index);
+  dormant_.renumber(new_of);
+  for (auto& i : found.leaving) i = new_of[i];
+  renumbered_from_ = std::move(old_of);
+  renumbered_to_ = std::move(new_of);
+  runs_.flags_changed();
+}
+
 void Simulation::carry_contacts(const PairList& next) {
   const PairList& from = s_.list;
   const auto n = static_cast<std::int64_t>(next.size());
@@ -83,14 +126,27 @@ void Simulation::carry_contacts(const PairList& next) {
   // Row by row: each touching pair of the last list is looked up in the same row of the new one
   // (both rows ascend, so one pass along the new row serves the whole old row); a row's new slots
   // are written by its iteration alone.
+  // After renumber(), the old list's rows and partners are in the old numbering: row i of the
+  // new list is old row renumbered_from_[i], and an old partner j a grain is grain
+  // renumbered_to_[j] now (a partner that has scattered meanwhile is in no new row).
   const auto rows = static_cast<std::int64_t>(std::min(from.particles(), next.particles()));
+  const bool renumbered = !renumbered_from_.empty();
+  const std::int32_t* old_of = renumbered_from_.data();
+  const std::int32_t* new_of = renumbered_to_.data();
+  const Eigen::Index ng = s_.n_grains;
+  const char* active = s_.active.data();
 #pragma omp parallel for schedule(dynamic, 256) reduction(+ : carried)
   for (std::int64_t i = 0; i < rows; ++i) {
     std::int32_t k = next.start[i];
     const std::int32_t k_end = next.start[i + 1];
-    for (std::int32_t o = from.start[i]; o < from.start[i + 1]; ++o) {
+    const std::int64_t row = renumbered && i < ng ? old_of[i] : i;
+    for (std::int32_t o = from.start[row]; o < from.start[row + 1]; ++o) {
       if (!was[o]) continue;
-      const std::int32_t j = from.partner[o];
+      std::int32_t j = from.partner[o];
+      if (renumbered && j < ng) {
+        j = new_of[j];
+        if (!active[j]) continue;
+      }
       while (k < k_end && next.partner[k] < j) ++k;
       if (k == k_end) break;
       if (next.partner[k] != j) continue;
@@ -106,6 +162,8 @@ void Simulation::carry_contacts(const PairList& next) {
   s_.history = std::move(history);
   s_.pair_force = std::move(force);
   if (spin) s_.pair_torque = std::move(torque);
+  renumbered_from_.clear();
+  renumbered_to_.clear();
 }
 
 void Simulation::compute_forces() { engine_->compute(s_, p_.dt); }
@@ -187,6 +245,7 @@ void Simulation::step() {
     engine_->split().integrate(s_, work);
     work.merge(moved, ahead, found);
     // 3. The list rebuilt if due, the forces.
+    if (moved && renumber_every_ > 0 && builds_ % renumber_every_ == 0) renumber(found);
     if (moved) rebuild_list();
     lap(times_.integration);
     compute_forces();
@@ -270,15 +329,17 @@ void Simulation::check_guards() const {
           throw GuardError(fmt::format(
               "overlap {:.4g} d above the limit {:g} d at step {} (t = {:.6g}) between {} {} and {} {}: "
               "the impact is too fast or the time step too long for --normal {} with kn = {:g}",
-              ov, overlap_limit_, s_.step, s_.time, "grain", i, j < s_.n_grains ? "grain" : "wall particle",
-              j < s_.n_grains ? j : j - s_.n_grains, p_.normal, p_.kn));
+              ov, overlap_limit_, s_.step, s_.time, "grain", s_.input_index[static_cast<std::size_t>(i)],
+              j < s_.n_grains ? "grain" : "wall particle",
+              j < s_.n_grains ? s_.input_index[static_cast<std::size_t>(j)] : j - s_.n_grains, p_.normal, p_.kn));
       }
   }
   if (s_.step % 64 == 0 && !(s_.x.allFinite() && s_.v.allFinite()))
     for (Eigen::Index i = 0; i < s_.size(); ++i)
       if (!s_.x.col(i).allFinite() || !s_.v.col(i).allFinite())
         throw GuardError(fmt::format("non-finite position or velocity at step {} (t = {:.6g}), particle {}",
-                                     s_.step, s_.time, i));
+                                     s_.step, s_.time,
+                                     i < s_.n_grains ? s_.input_index[static_cast<std::size_t>(i)] : i));
 }
 
 }  // namespace gj::dem

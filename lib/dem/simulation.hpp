@@ -66,6 +66,13 @@ class Simulation {
   // wait for that core's turn (docs/PERFORMANCE.md, "A busy machine").
   [[nodiscard]] int threads_between_steps() const { return team_choice_.team() ? max_threads() : 1; }
   void run_until(double t_end);  // steps while time < t_end - dt/2 and grains are in flight
+  // Every `builds` pair-list builds (0: never, the default), the grains are renumbered so that
+  // those scattered come after those in flight, each in its order (System::input_index). The
+  // results are bitwise the same; the steps run faster, since the awake grains then lie together
+  // in memory (docs/PERFORMANCE.md, "The awake grains together"). demrun renumbers every
+  // kRenumberEvery builds.
+  static constexpr std::int64_t kRenumberEvery = 8;
+  void set_renumbering(std::int64_t builds) { renumber_every_ = builds; }
 
   // The state. The dormant grains' positions are brought up to date first (they move only when
   // read: DormantCrystal::sync), so what a caller sees is exactly what stepping them would have
@@ -151,6 +158,7 @@ class Simulation {
     dormant_.sync(s_);
   }
   void check_guards() const;
+  void renumber(Scan& found);  // the scattered grains after the others (simulation.cpp)
 
   DemParams::Resolved p_;
   double overlap_limit_;
@@ -170,6 +178,8 @@ class Simulation {
   std::int64_t unshared_steps_ = 0;  // steps on one thread of several (min_pairs_per_thread_)
   TeamChoice team_choice_;
   StepTimes times_;
+  std::int64_t renumber_every_ = 0;  // builds between renumberings; 0: never
+  std::vector<std::int32_t> renumbered_from_, renumbered_to_;  // the last renumbering's maps, until its build
 };
 
 }  // namespace gj::dem

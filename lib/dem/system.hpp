@@ -38,6 +38,11 @@ struct System {
   // Grains riding with the undisturbed incoming crystal (see Simulation: they move rigidly and
   // are left out of the pair list and the force loop until the disturbance comes near).
   std::vector<char> dormant;
+  // Each grain's index in the run's input (jetgen's order), which frames, scattering records and
+  // checkpoints use: the Simulation renumbers the grains now and then to keep those in flight
+  // together in memory (Simulation::set_renumbering), so grain i here is grain input_index[i]
+  // there. Wall particles are never renumbered.
+  std::vector<std::int32_t> input_index;
   // The awake particles, ascending: grains in flight and not dormant (the first awake_grains),
   // then the wall. Refreshed at every pair-list build; a grain that scatters in between stays
   // listed (inactive) until the next build.

@@ -423,6 +423,7 @@ void run_demrun(const RunOptions& opt, const io::Provenance& prov) {
                  steps, set.params.dt, 0.02 * set.params.t_c);
   Simulation sim(set.params, grains, wall, set.zone, set.overlap_limit);
   sim.set_team_choice(TeamChoice(opt.thread_policy == "adaptive"));
+  sim.set_renumbering(Simulation::kRenumberEvery);  // (bitwise the same results, faster steps)
   io::OutputFile out(opt.output, prov);
   std::unique_ptr<TrajectoryWriter> writer = start_output(opt, in, sim, out);
 

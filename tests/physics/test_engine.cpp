@@ -3,6 +3,7 @@
 #include <catch2/catch.hpp>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <set>
 #include <utility>
@@ -533,6 +534,99 @@ TEST_CASE("AB2's runs split in place as grains scatter: the run of runs remade a
   CHECK(a.v == b.v);
   CHECK(a.w == b.w);
   CHECK(same_contact_state(a, b));
+}
+
+TEST_CASE("grains renumbered to keep those in flight together: the run bitwise the same", "[physics][determinism]") {
+  // Simulation::set_renumbering moves the scattered grains after the others at builds, each group
+  // in its order (System::input_index): every sum and every pair's order of additions stay as
+  // they were, so the state read back in the input's order, the scattering records and the
+  // springs a checkpoint would store must be bitwise those of the run that never renumbers, on
+  // one thread and on two (the pair pass and its gather), with the dormant crystal on. A short
+  // skin makes builds frequent, so that grains also leave in steps that renumber; the jet is
+  // long enough for its crystal to be still dormant while the first grains scatter.
+  gj::scene::JetSpec js;
+  js.diameter = 5;
+  js.length = 40;
+  js.seed = 3;
+  gj::scene::WallSpec ws;
+  ws.diameter = 9;
+  const SmallScene scene{gj::scene::build_jet(js).grains, gj::scene::build_wall(ws)};
+  DemParams dp;
+  dp.mu = 0.3;
+  dp.skin = 0.02;
+  const auto resolved = dp.resolve(true);
+  const Eigen::Index ng = scene.grains.size();
+  struct Seen {
+    Eigen::Matrix3Xd x, v, w, a;
+    std::vector<char> active;
+    std::vector<std::int8_t> state;
+    std::vector<std::array<std::int32_t, 2>> pairs;
+    std::vector<double> springs;
+    std::vector<ScatterRecord> scattered;
+    bool renumbered = false;
+  };
+  bool dormant_while_scattered = false;
+  auto run = [&](std::int64_t every, int threads) {
+#ifdef _OPENMP
+    omp_set_num_threads(threads);
+#endif
+    Simulation sim(resolved, scene.grains, scene.wall, Zone{6, -2});
+    sim.set_min_pairs_per_thread(0);
+    sim.set_renumbering(every);
+    std::vector<Seen> seen;
+    for (int block = 0; block < 6; ++block) {
+      for (int k = 0; k < 1000; ++k) sim.step();
+      const System& s = sim.system();
+      Seen o{s.x, s.v, s.w, s.a, s.active, s.state, {}, {}, sim.take_scattered(), false};
+      dormant_while_scattered = dormant_while_scattered || (sim.dormant_count() > 0 && sim.in_flight() < ng);
+      for (Eigen::Index k = 0; k < ng; ++k) {  // (the grains in the input's order)
+        const Eigen::Index i = s.input_index[static_cast<std::size_t>(k)];
+        o.renumbered = o.renumbered || i != k;
+        o.x.col(i) = s.x.col(k), o.v.col(i) = s.v.col(k), o.w.col(i) = s.w.col(k), o.a.col(i) = s.a.col(k);
+        o.active[static_cast<std::size_t>(i)] = s.active[static_cast<std::size_t>(k)];
+        o.state[static_cast<std::size_t>(i)] = s.state[static_cast<std::size_t>(k)];
+      }
+      sim.contact_history(o.pairs, o.springs);
+      for (auto& [i, j] : o.pairs) {
+        i = s.input_index[static_cast<std::size_t>(i)];
+        if (j < ng) j = s.input_index[static_cast<std::size_t>(j)];
+      }
+      seen.push_back(std::move(o));
+    }
+#ifdef _OPENMP
+    omp_set_num_threads(1);
+#endif
+    return std::make_pair(seen, sim.in_flight());
+  };
+  const auto [plain, left] = run(0, 1);
+  INFO(left << " of " << ng << " grains still in flight");
+  REQUIRE(left < ng - 50);  // many scattered
+  REQUIRE(dormant_while_scattered);
+  for (const std::int64_t every : {1, 3})
+    for (const int threads : {1, 2}) {
+      const auto [b, left_b] = run(every, threads);
+      INFO("renumbered every " << every << " builds, " << threads << " threads");
+      CHECK(left_b == left);
+      CHECK(b.back().renumbered);
+      for (std::size_t m = 0; m < plain.size(); ++m) {
+        INFO("after " << 1000 * (m + 1) << " steps");
+        const Seen &p = plain[m], &q = b[m];
+        CHECK(p.x == q.x);
+        CHECK(p.v == q.v);
+        CHECK(p.w == q.w);
+        CHECK(p.a == q.a);
+        CHECK(p.active == q.active);
+        CHECK(p.state == q.state);
+        CHECK(p.pairs == q.pairs);  // (in the same order: the renumbering keeps it)
+        CHECK(p.springs == q.springs);
+        REQUIRE(p.scattered.size() == q.scattered.size());
+        for (std::size_t r = 0; r < p.scattered.size(); ++r) {
+          CHECK(p.scattered[r].id == q.scattered[r].id);
+          CHECK(p.scattered[r].position == q.scattered[r].position);
+          CHECK(p.scattered[r].velocity == q.scattered[r].velocity);
+        }
+      }
+    }
 }
 
 TEST_CASE("the pair list's skin changes when lists are built, not the trajectory", "[physics][determinism]") {
