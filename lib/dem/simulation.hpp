@@ -71,7 +71,7 @@ class Simulation {
   // results are bitwise the same; the steps run faster, since the awake grains then lie together
   // in memory (docs/PERFORMANCE.md, "The awake grains together"). demrun renumbers every
   // kRenumberEvery builds.
-  static constexpr std::int64_t kRenumberEvery = 8;
+  static constexpr std::int64_t kRenumberEvery = 3;
   void set_renumbering(std::int64_t builds) { renumber_every_ = builds; }
 
   // The state. The dormant grains' positions are brought up to date first (they move only when
