@@ -11,6 +11,10 @@
 #   - valgrind's callgrind counts both windows' instructions (when it is installed);
 #   - both windows and their start-ups (one step) run REPEAT times in turn, pinned to core 0:
 #     the median time per step of each, and the median of the ratios within each turn.
+# demrun renumbers its grains at builds itself (docs/PERFORMANCE.md, "The awake grains
+# together"), so both windows soon run renumbered and their times differ only over the first
+# builds; the figures in PERFORMANCE.md come from a build of demrun that did not (BIN). With
+# any build the script checks that a checkpoint renumbered from outside resumes bit for bit.
 # Not part of ctest; about a minute.
 #
 #   bash bench/awake_together.sh
