@@ -4,13 +4,11 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
-#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
-#include <numeric>
 #include <stdexcept>
 
 #include "core/error.hpp"
@@ -21,11 +19,9 @@ namespace gj::dem {
 
 namespace {
 
-// The columns of m (grains, then wall particles) with the grains in the input's order
-// (System::input_index), as a checkpoint stores them.
+// All columns of m (grains, then wall particles), the grains in the input's order.
 void write_matrix(h5::Id g, const std::string& name, const Eigen::Matrix3Xd& m, const std::vector<std::int32_t>& index) {
-  Eigen::Matrix3Xd out = m;
-  for (std::size_t k = 0; k < index.size(); ++k) out.col(index[k]) = m.col(static_cast<Eigen::Index>(k));
+  const Eigen::Matrix3Xd out = in_input_order(m, index, m.cols());
   h5::write_dataset(g, name, out.data(), {static_cast<h5::Size>(out.cols()), 3});
 }
 
@@ -52,33 +48,23 @@ void write_checkpoint(const std::string& path, const io::OutputFile& traj, const
     write_matrix(g, "alpha", s.alpha, index);
     write_matrix(g, "alpha_prev", s.alpha_prev, index);
   }
-  std::vector<std::int8_t> active(s.active.begin(), s.active.end());
-  for (std::size_t k = 0; k < index.size(); ++k) active[static_cast<std::size_t>(index[k])] = s.active[k];
+  const auto active_in = in_input_order(s.active, index);
+  std::vector<std::int8_t> active(active_in.begin(), active_in.end());
   h5::write_dataset(g, "active", active.data(), {active.size()}, {h5::Storage::i8, true});
   const auto wake = sim.wake_state();
-  std::vector<std::int8_t> dormant(wake.dormant.size());
-  for (std::size_t k = 0; k < index.size(); ++k) dormant[static_cast<std::size_t>(index[k])] = wake.dormant[k];
+  const auto dormant_in = in_input_order(wake.dormant, index);
+  std::vector<std::int8_t> dormant(dormant_in.begin(), dormant_in.end());
   h5::write_dataset(g, "dormant", dormant.data(), {dormant.size()}, {h5::Storage::i8, true});
   std::vector<std::array<std::int32_t, 2>> pairs;
   std::vector<double> springs;
   sim.contact_history(pairs, springs);
+  // The pairs in the input's numbers. They stay in order: every listed grain was in flight at the
+  // last build, and a renumbering keeps the order of those (Simulation::renumber; the physics
+  // test of renumbering compares them pair by pair).
   const auto ng = static_cast<std::int32_t>(s.n_grains);
-  std::vector<std::size_t> order(pairs.size());  // the pairs in their input numbers, sorted
-  for (auto& [i, j] : pairs) {
-    i = index[static_cast<std::size_t>(i)];
-    if (j < ng) j = index[static_cast<std::size_t>(j)];
-  }
-  std::iota(order.begin(), order.end(), std::size_t{0});
-  std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return pairs[a] < pairs[b]; });
-  const auto h = pairs.empty() ? 0 : springs.size() / pairs.size();
   std::vector<std::int64_t> flat;
-  std::vector<double> sorted_springs;
-  for (const std::size_t m : order) {
-    flat.insert(flat.end(), {pairs[m][0], pairs[m][1]});
-    sorted_springs.insert(sorted_springs.end(), springs.begin() + static_cast<std::ptrdiff_t>(m * h),
-                          springs.begin() + static_cast<std::ptrdiff_t>((m + 1) * h));
-  }
-  springs = std::move(sorted_springs);
+  for (const auto& [i, j] : pairs)
+    flat.insert(flat.end(), {index[static_cast<std::size_t>(i)], j < ng ? index[static_cast<std::size_t>(j)] : j});
   h5::write_dataset(g, "pairs", flat.data(), {pairs.size(), 2}, {h5::Storage::i64, true});
   h5::write_dataset(g, "springs", springs.data(), {pairs.size(), 3});
   Parameters p;

@@ -75,4 +75,23 @@ struct System {
   [[nodiscard]] Eigen::Index in_flight() const;
 };
 
+// The first `cols` columns of m (entries of v) as the files hold them: the grains' in the input's
+// order (System::input_index: column k here is column index[k] there), any after them (the wall's)
+// as they are. Frames and checkpoints write through these.
+template <int Rows>
+Eigen::Matrix<double, Rows, Eigen::Dynamic> in_input_order(const Eigen::Matrix<double, Rows, Eigen::Dynamic>& m,
+                                                           const std::vector<std::int32_t>& index, Eigen::Index cols) {
+  Eigen::Matrix<double, Rows, Eigen::Dynamic> out(m.rows(), cols);
+  const auto ng = static_cast<Eigen::Index>(index.size());
+  for (Eigen::Index k = 0; k < ng; ++k) out.col(index[static_cast<std::size_t>(k)]) = m.col(k);
+  out.rightCols(cols - ng) = m.middleCols(ng, cols - ng);
+  return out;
+}
+template <class T, class Alloc>
+std::vector<T, Alloc> in_input_order(const std::vector<T, Alloc>& v, const std::vector<std::int32_t>& index) {
+  std::vector<T, Alloc> out(v);
+  for (std::size_t k = 0; k < index.size(); ++k) out[static_cast<std::size_t>(index[k])] = v[k];
+  return out;
+}
+
 }  // namespace gj::dem

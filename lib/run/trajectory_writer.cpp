@@ -60,17 +60,6 @@ TrajectoryWriter::TrajectoryWriter(io::OutputFile& out, const System& s, bool vi
   sc_vel_ = h5::Appendable(sc, "velocity", {3}, h5::Storage::f64, h5::native_type<double>(), false, 1024);
 }
 
-namespace {
-// The grains' columns of m in the input's order (System::input_index: grain k here is grain
-// index[k] there).
-template <class M>
-M in_input_order(const M& m, const std::vector<std::int32_t>& index) {
-  M out(m.rows(), static_cast<Eigen::Index>(index.size()));
-  for (std::size_t k = 0; k < index.size(); ++k) out.col(index[k]) = m.col(static_cast<Eigen::Index>(k));
-  return out;
-}
-}  // namespace
-
 void TrajectoryWriter::frame(const Simulation& sim) {
   const ThreadLimit limit(sim.threads_between_steps());
   const System& s = sim.system();
@@ -78,13 +67,12 @@ void TrajectoryWriter::frame(const Simulation& sim) {
   f->step = s.step;
   f->time = s.time;
   const Eigen::Index ng = s.n_grains;
-  const auto& index = s.input_index;
-  f->x = in_input_order(s.x, index);
-  f->v = in_input_order(s.v, index);
-  if (s.has_spin) f->w = in_input_order(s.w, index);
-  f->state.resize(static_cast<std::size_t>(ng));
-  for (std::size_t k = 0; k < index.size(); ++k) f->state[static_cast<std::size_t>(index[k])] = s.state[k];
-  if (virial_) f->virial = in_input_order(grain_virial(s, virial_wall_), index);
+  const auto& index = s.input_index;  // (the grains in the input's order)
+  f->x = in_input_order(s.x, index, ng);
+  f->v = in_input_order(s.v, index, ng);
+  if (s.has_spin) f->w = in_input_order(s.w, index, ng);
+  f->state = in_input_order(s.state, index);
+  if (virial_) f->virial = in_input_order(grain_virial(s, virial_wall_), index, ng);
   f->wall_x = s.x.rightCols(s.n_wall);
   f->wall_v = s.v.rightCols(s.n_wall);
   f->ke = sim.grain_kinetic_energy();
