@@ -72,37 +72,46 @@ void Simulation::rebuild_list() {
   times_.builds += std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
 }
 
-// The grains that have scattered move after all the others, and each group keeps its order, so
+// The grains that have scattered move before all the others, and each group keeps its order, so
 // every grain in flight, awake or dormant, keeps its place relative to the others: each row of
 // the next list, each pair's order of additions and every sum over the grains in flight come
 // out as they would have, bitwise. The awake grains then lie in few runs of consecutive indices
 // (at t = 100 of the standard scene, in one run instead of 511: the integration steps each run
-// at once, and the step reads their data from fewer stretches of memory). Called just before a
-// build (whose new list has no scattered grain): carry_contacts() reads the old list through
-// the two maps. `found` holds grain indices of this step: renumbered too.
+// at once, and the step reads their data from fewer stretches of memory). Only the stretch from
+// the first grain in flight to the last scattered one moves: the grains scattered at earlier
+// renumberings already lie before it, and the dormant crystal above the flow, after it, so a
+// renumbering copies about the grains scattered since the last one and the awake grains among
+// them. Called just before a build (whose new list has no scattered grain): carry_contacts()
+// reads the old list through the two maps. `found` holds grain indices of this step: renumbered
+// too.
 void Simulation::renumber(Scan& found) {
-  const Eigen::Index ng = s_.n_grains;
-  std::vector<std::int32_t> old_of;  // the old index of each new one
-  old_of.reserve(static_cast<std::size_t>(ng));
-  for (Eigen::Index i = 0; i < ng; ++i)
-    if (s_.active[i]) old_of.push_back(static_cast<std::int32_t>(i));
-  const auto in_flight = static_cast<std::int32_t>(old_of.size());
-  if (in_flight == 0 || old_of.back() == in_flight - 1) return;  // (already together)
-  for (Eigen::Index i = 0; i < ng; ++i)
-    if (!s_.active[i]) old_of.push_back(static_cast<std::int32_t>(i));
+  const auto ng = static_cast<std::int32_t>(s_.n_grains);
+  const char* active = s_.active.data();
+  std::int32_t first = 0, last = ng - 1;  // the stretch that moves: [first, last]
+  while (first < ng && !active[first]) ++first;
+  while (last >= first && active[last]) --last;
+  if (last < first) return;  // (already together)
+  std::vector<std::int32_t> old_of(static_cast<std::size_t>(ng));  // the old index of each new one
+  std::iota(old_of.begin(), old_of.end(), 0);
+  std::int32_t* to = old_of.data() + first;
+  for (std::int32_t i = first; i <= last; ++i)
+    if (!active[i]) *to++ = i;
+  for (std::int32_t i = first; i <= last; ++i)
+    if (active[i]) *to++ = i;
   std::vector<std::int32_t> new_of(static_cast<std::size_t>(ng));
   for (std::int32_t k = 0; k < ng; ++k) new_of[old_of[k]] = k;
-  Eigen::Matrix3Xd moved(3, ng);
+  const std::int32_t n_moved = last + 1 - first;
+  Eigen::Matrix3Xd moved(3, n_moved);
   auto columns = [&](Eigen::Matrix3Xd& m) {
-    for (std::int32_t k = 0; k < ng; ++k) moved.col(k) = m.col(old_of[k]);
-    m.leftCols(ng) = moved;
+    for (std::int32_t k = 0; k < n_moved; ++k) moved.col(k) = m.col(old_of[first + k]);
+    m.middleCols(first, n_moved) = moved;
   };
   for (Eigen::Matrix3Xd* m : {&s_.x, &s_.v, &s_.a, &s_.a_prev, &s_.v_prev}) columns(*m);
   if (s_.has_spin)
     for (Eigen::Matrix3Xd* m : {&s_.w, &s_.alpha, &s_.alpha_prev}) columns(*m);
   auto entries = [&](auto& v) {
-    const auto was = v;
-    for (std::int32_t k = 0; k < ng; ++k) v[k] = was[old_of[k]];
+    const std::vector was(v.begin() + first, v.begin() + last + 1);
+    for (std::int32_t k = first; k <= last; ++k) v[k] = was[old_of[k] - first];
   };
   entries(s_.active), entries(s_.state), entries(s_.dormant), entries(s_.input_index);
   dormant_.renumber(new_of);

@@ -67,7 +67,7 @@ class Simulation {
   [[nodiscard]] int threads_between_steps() const { return team_choice_.team() ? max_threads() : 1; }
   void run_until(double t_end);  // steps while time < t_end - dt/2 and grains are in flight
   // Every `builds` pair-list builds (0: never, the default), the grains are renumbered so that
-  // those scattered come after those in flight, each in its order (System::input_index). The
+  // those scattered come before those in flight, each in its order (System::input_index). The
   // results are bitwise the same; the steps run faster, since the awake grains then lie together
   // in memory (docs/PERFORMANCE.md, "The awake grains together"). demrun renumbers every
   // kRenumberEvery builds.
@@ -158,7 +158,7 @@ class Simulation {
     dormant_.sync(s_);
   }
   void check_guards() const;
-  void renumber(Scan& found);  // the scattered grains after the others (simulation.cpp)
+  void renumber(Scan& found);  // the scattered grains before the others (simulation.cpp)
 
   DemParams::Resolved p_;
   double overlap_limit_;

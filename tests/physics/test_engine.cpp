@@ -537,20 +537,31 @@ TEST_CASE("AB2's runs split in place as grains scatter: the run of runs remade a
 }
 
 TEST_CASE("grains renumbered to keep those in flight together: the run bitwise the same", "[physics][determinism]") {
-  // Simulation::set_renumbering moves the scattered grains after the others at builds, each group
+  // Simulation::set_renumbering moves the scattered grains before the others at builds, each group
   // in its order (System::input_index): every sum and every pair's order of additions stay as
   // they were, so the state read back in the input's order, the scattering records and the
   // springs a checkpoint would store must be bitwise those of the run that never renumbers, on
   // one thread and on two (the pair pass and its gather), with the dormant crystal on. A short
   // skin makes builds frequent, so that grains also leave in steps that renumber; the jet is
-  // long enough for its crystal to be still dormant while the first grains scatter.
+  // long enough for its crystal to be still dormant while the first grains scatter. The jet in
+  // jetgen's order (planes up the jet: its dormant grains lie after the stretch a renumbering
+  // moves) and reversed (they lie in it, so their crystal's list must follow).
   gj::scene::JetSpec js;
   js.diameter = 5;
   js.length = 40;
   js.seed = 3;
   gj::scene::WallSpec ws;
   ws.diameter = 9;
-  const SmallScene scene{gj::scene::build_jet(js).grains, gj::scene::build_wall(ws)};
+  const gj::ParticleSet built = gj::scene::build_jet(js).grains;
+  const bool reversed = GENERATE(false, true);
+  INFO((reversed ? "the jet's grains in reverse order" : "the jet's grains in jetgen's order"));
+  gj::ParticleSet grains = built;
+  if (reversed) {
+    grains.position = built.position.rowwise().reverse();
+    grains.velocity = built.velocity.rowwise().reverse();
+    if (built.angular_velocity) grains.angular_velocity = built.angular_velocity->rowwise().reverse().eval();
+  }
+  const SmallScene scene{grains, gj::scene::build_wall(ws)};
   DemParams dp;
   dp.mu = 0.3;
   dp.skin = 0.02;
