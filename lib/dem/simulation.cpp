@@ -79,9 +79,9 @@ void Simulation::rebuild_list() {
 // (at t = 100 of the standard scene, in one run instead of 511: the integration steps each run
 // at once, and the step reads their data from fewer stretches of memory). Only the stretch from
 // the first grain in flight to the last scattered one moves: the grains scattered at earlier
-// renumberings already lie before it, and the dormant crystal above the flow, after it, so a
-// renumbering copies about the grains scattered since the last one and the awake grains among
-// them. Called just before a build (whose new list has no scattered grain): carry_contacts()
+// renumberings already lie before it and, in jetgen's order (planes up the jet), the dormant
+// crystal above the flow after it, so a renumbering then copies the grains scattered since the
+// last one and the awake grains among them. Called just before a build (whose new list has no scattered grain): carry_contacts()
 // reads the old list through the two maps. `found` holds grain indices of this step: renumbered
 // too.
 void Simulation::renumber(Scan& found) {
