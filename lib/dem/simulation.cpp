@@ -81,9 +81,9 @@ void Simulation::rebuild_list() {
 // the first grain in flight to the last scattered one moves: the grains scattered at earlier
 // renumberings already lie before it and, in jetgen's order (planes up the jet), the dormant
 // crystal above the flow after it, so a renumbering then copies the grains scattered since the
-// last one and the awake grains among them. Called just before a build (whose new list has no scattered grain): carry_contacts()
-// reads the old list through the two maps. `found` holds grain indices of this step: renumbered
-// too.
+// last one and the awake grains among them. Called just before a build (whose new list has no
+// scattered grain): carry_contacts() reads the old list through the two maps. `found` holds
+// grain indices of this step: renumbered too.
 void Simulation::renumber(Scan& found) {
   const auto ng = static_cast<std::int32_t>(s_.n_grains);
   const char* active = s_.active.data();
