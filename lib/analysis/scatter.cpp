@@ -417,7 +417,10 @@ std::string show(const ParamValue* v) {
         using T = std::decay_t<decltype(x)>;
         if constexpr (std::is_same_v<T, std::vector<double>>) {
           std::string s = "[";
-          for (std::size_t i = 0; i < x.size(); ++i) s += (i ? ", " : "") + fmt::format("{:g}", x[i]);
+          for (std::size_t i = 0; i < x.size(); ++i) {
+            if (i) s += ", ";
+            s += fmt::format("{:g}", x[i]);
+          }
           return s + "]";
         } else if constexpr (std::is_same_v<T, std::string>) {
           return "'" + x + "'";
