@@ -12,7 +12,7 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 option(GRANJET_SANITIZE "Build with AddressSanitizer and UBSan" OFF)
 option(GRANJET_NATIVE "Optimise for the build machine (-march=native)" OFF)
 option(GRANJET_AVX "Use AVX2 (VEX-encoded) instructions when the build machine has them" ON)
-option(GRANJET_LTO "Link-time optimisation of the Release build (whole-program inlining)" ON)
+option(GRANJET_LTO "Link-time optimisation and -fno-trapping-math for the Release build" OFF)
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(HDF5 REQUIRED COMPONENTS C)
@@ -40,12 +40,13 @@ elseif(GRANJET_AVX AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
     message(STATUS "granjet: this machine has no AVX2: plain x86-64 build")
   endif()
 endif()
-# -fno-trapping-math: no code relies on floating-point traps, and GCC may then compute an
-# operation whose result a branch discards. Every operation keeps its IEEE result, so the bits
-# stay the same, as they do with link-time optimisation, which inlines across files (the two
-# together make the force pass faster: docs/PERFORMANCE.md, "Link-time optimisation").
-add_compile_options(-fno-trapping-math)
+# GRANJET_LTO: link-time optimisation, which inlines across files, and -fno-trapping-math (no
+# code relies on floating-point traps, so GCC may compute an operation whose result a branch
+# discards). Every operation keeps its IEEE result, so the bits stay the same. Off by default:
+# one thread runs a little faster, two threads on a machine with a busy core a little slower
+# against one (docs/PERFORMANCE.md, "Link-time optimisation").
 if(GRANJET_LTO)
+  add_compile_options(-fno-trapping-math)
   include(CheckIPOSupported)
   check_ipo_supported(RESULT GRANJET_IPO_OK OUTPUT GRANJET_IPO_WHY LANGUAGES CXX)
   if(GRANJET_IPO_OK)
