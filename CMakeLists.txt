@@ -43,8 +43,8 @@ endif()
 # GRANJET_LTO: link-time optimisation, which inlines across files, and -fno-trapping-math (no
 # code relies on floating-point traps, so GCC may compute an operation whose result a branch
 # discards). Every operation keeps its IEEE result, so the bits stay the same. Off by default:
-# one thread runs a little faster, two threads on a machine with a busy core a little slower
-# against one (docs/PERFORMANCE.md, "Link-time optimisation").
+# one thread runs a little faster, but with a busy core two threads then gain less against one
+# (docs/PERFORMANCE.md, "Link-time optimisation").
 if(GRANJET_LTO)
   add_compile_options(-fno-trapping-math)
   include(CheckIPOSupported)
