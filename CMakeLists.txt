@@ -12,6 +12,7 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 option(GRANJET_SANITIZE "Build with AddressSanitizer and UBSan" OFF)
 option(GRANJET_NATIVE "Optimise for the build machine (-march=native)" OFF)
 option(GRANJET_AVX "Use AVX2 (VEX-encoded) instructions when the build machine has them" ON)
+option(GRANJET_AVX512 "With GRANJET_AVX: eight contacts at once in AVX-512 when the build machine has it" ON)
 option(GRANJET_LTO "Link-time optimisation and -fno-trapping-math for the Release build" OFF)
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
@@ -36,6 +37,22 @@ elseif(GRANJET_AVX AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
   if(GRANJET_AVX_COMPILES AND GRANJET_AVX_RUNS EQUAL 0)
     add_compile_options(-mavx2 -ffp-contract=off)
     message(STATUS "granjet: building with -mavx2 (GRANJET_AVX=OFF for plain x86-64)")
+    # GRANJET_AVX512: the contact law on eight contacts at once, one 512-bit register per
+    # component (dem/contact4.hpp), the same IEEE operations lane by lane, so the same bits. Only
+    # the file that compiles the engine (lib/dem/laws.cpp) and the law's test
+    # (tests/CMakeLists.txt) are built so, so that Eigen's reductions elsewhere keep their four
+    # lanes and their order of additions; -mfma only because Eigen asks for it beside -mavx512f
+    # (-ffp-contract=off keeps products and sums apart). Only where the build machine runs
+    # AVX-512F (the binaries then need it).
+    if(GRANJET_AVX512)
+      try_run(GRANJET_AVX512_RUNS GRANJET_AVX512_COMPILES ${CMAKE_BINARY_DIR}/avx512-check
+              ${CMAKE_SOURCE_DIR}/cmake/avx512_check.cpp COMPILE_DEFINITIONS -mavx512f -mfma)
+      if(GRANJET_AVX512_COMPILES AND GRANJET_AVX512_RUNS EQUAL 0)
+        set(GRANJET_AVX512_FLAGS -mavx512f -mfma)
+        set_source_files_properties(lib/dem/laws.cpp PROPERTIES COMPILE_OPTIONS "${GRANJET_AVX512_FLAGS}")
+        message(STATUS "granjet: the contact law on eight lanes, -mavx512f (GRANJET_AVX512=OFF for four)")
+      endif()
+    endif()
   else()
     message(STATUS "granjet: this machine has no AVX2: plain x86-64 build")
   endif()

@@ -3,6 +3,7 @@
 // and the several-thread pair passes (pairs_serial.hpp, pairs_parallel.hpp).
 #include <cstddef>
 #include <cstdint>
+#include <cstring>
 
 #include "dem/contact.hpp"
 #include "dem/contact4.hpp"
@@ -60,14 +61,14 @@ template <class Law>
 
 #if defined(__AVX2__)
 // pair_contact() for each listed slot listed[0 .. n) (list_near(); row_of: each slot's row), for
-// a law with a four-contact form (contact4.hpp): the contacts four at a time, the last ones
-// (fewer than four) one by one. Each contact's force, torque and spring are stored in its slot
-// and its flag set; a slot whose grains are not both active gets its flag cleared. The pair
-// loops then add the stored forces in their own order (pairs_serial.hpp, pairs_parallel.hpp).
-// Returns the number of contacts; max_overlap becomes the largest of it and their overlaps (as
-// std::max over them in slot order: the same value). Each contact is also handed to
-// `add(k, i, j, force, torque)`, in slot order, as soon as it is computed (the one-thread pass
-// sums there).
+// a law with a four-contact form (contact4.hpp): the contacts kContactLanes at a time (four, or
+// eight with AVX-512), the last ones (fewer than that) one by one. Each contact's force, torque
+// and spring are stored in its slot and its flag set; a slot whose grains are not both active
+// gets its flag cleared. The pair loops then add the stored forces in their own order
+// (pairs_serial.hpp, pairs_parallel.hpp). Returns the number of contacts; max_overlap becomes
+// the largest of it and their overlaps (as std::max over them in slot order: the same value).
+// Each contact is also handed to `add(k, i, j, force, torque)`, in slot order, as soon as it is
+// computed (the one-thread pass sums there).
 struct NoAdd {
   void operator()(std::int32_t, std::int32_t, std::int32_t, const PairVec&, const PairVec&) const {}
 };
@@ -77,8 +78,9 @@ inline std::int64_t slot_contacts4(const Law& law, const PassView& s, const std:
                                    const Add& add = {}) {
   static_assert(kHasContact4<Law> && Law::needs_spin && Law::history_size == 3);
   using V = PairVec;
-  __m256d overlap = _mm256_set1_pd(max_overlap);  // each lane std::max(its maximum, overlap)
-  std::int32_t batch[4];
+  constexpr int L = kContactLanes;
+  Reg<L> overlap = x4::broadcast<L>(max_overlap);  // each lane std::max(its maximum, overlap)
+  std::int32_t batch[L];
   std::int64_t contacts = 0;
   int b = 0;
   ContactForce<V> c;
@@ -89,33 +91,33 @@ inline std::int64_t slot_contacts4(const Law& law, const PassView& s, const std:
       continue;
     }
     batch[b++] = k;
-    if (b < 4) continue;
+    if (b < L) continue;
     b = 0;
-    V r[4], g[4], w[4], sp[4];
-    for (int l = 0; l < 4; ++l) {
+    V r[L], g[L], w[L], sp[L];
+    for (int l = 0; l < L; ++l) {
       const std::int32_t kl = batch[l], il = row_of[kl], jl = s.partner[kl];
       r[l] = get(s.x, il) - get(s.x, jl);
       const SlotInput in = slot_input<Law>(s, il, jl, kl);
       g[l] = in.v_ij, w[l] = in.w_sum, sp[l] = in.spring;
     }
-    const X4 r_ij = transpose(r[0], r[1], r[2], r[3]);
-    X4 spring = transpose(sp[0], sp[1], sp[2], sp[3]);
-    const Contact4 c4 = contact4(law, r_ij, x4::dot(r_ij, r_ij), transpose(g[0], g[1], g[2], g[3]),
-                                 transpose(w[0], w[1], w[2], w[3]), spring, dt);
-    overlap = _mm256_max_pd(c4.overlap, overlap);  // (std::max(m, o) is o where o > m)
-    V f[4], t[4];
-    transpose(c4.force, f);
-    transpose(c4.torque, t);
-    transpose(spring, sp);
-    for (int l = 0; l < 4; ++l) {
+    const Lanes3<L> r_ij = to_lanes<L>(r);
+    Lanes3<L> spring = to_lanes<L>(sp);
+    const LaneContacts<L> cl =
+        contact_lanes<L>(law, r_ij, x4::dot(r_ij, r_ij), to_lanes<L>(g), to_lanes<L>(w), spring, dt);
+    overlap = x4::max(cl.overlap, overlap);  // (std::max(m, o) is o where o > m)
+    V f[L], t[L];
+    from_lanes(cl.force, f);
+    from_lanes(cl.torque, t);
+    from_lanes(spring, sp);
+    for (int l = 0; l < L; ++l) {
       const std::int32_t kl = batch[l];
       store_slot<Law>(s, kl, sp[l], f[l], t[l]);
       add(kl, row_of[kl], s.partner[kl], f[l], t[l]);
     }
-    contacts += 4;
+    contacts += L;
   }
-  alignas(32) double lanes[4];
-  _mm256_store_pd(lanes, overlap);
+  alignas(64) double lanes[L];
+  std::memcpy(lanes, &overlap, sizeof overlap);
   for (const double o : lanes) max_overlap = std::max(max_overlap, o);
   for (int l = 0; l < b; ++l) {
     const std::int32_t k = batch[l], i = row_of[k], j = s.partner[k];

@@ -9,8 +9,11 @@
 // bitwise what it computes on Eigen vectors (tests/unit/test_kernels.cpp checks it), with one
 // instruction where Eigen issues up to three. Elsewhere PairVec is Eigen's Vector3d.
 // Loads and stores touch the three components only (the arrays hold 3-vectors back to back).
-// X4 holds four 3-vectors with one register per component, with arithmetic on them (x4::), for
-// the loops that work on four at once (near_filter.hpp, contact4.hpp, kernels.hpp's wall links).
+// X4 holds four 3-vectors with one register per component (X8 eight, with AVX-512), with
+// arithmetic on them (x4::), for the loops that work on several at once (near_filter.hpp,
+// contact4.hpp, kernels.hpp's wall links).
+#include <cstdint>
+
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
@@ -74,10 +77,22 @@ inline void store3(double* p, V4 a) {
 }
 using PairVec = V4;
 
-// x, y and z of four 3-vectors, one register each (lane l: vector l).
-struct X4 {
-  __m256d x, y, z;
+// x, y and z of several 3-vectors, one register each (lane l: vector l): X4 holds four (AVX2),
+// X8 eight (AVX-512, where the build has it).
+// Reg<N>: the register of N doubles.
+template <int N>
+struct LaneRegister;
+template <>
+struct LaneRegister<4> {
+  using type = __m256d;
 };
+template <int N>
+using Reg = typename LaneRegister<N>::type;
+template <int N>
+struct Lanes3 {
+  Reg<N> x, y, z;
+};
+using X4 = Lanes3<4>;
 // Four V4 (x, y, z, -) into X4, and back (lane 3 of each V4 out is not meaningful).
 inline X4 transpose(V4 a, V4 b, V4 c, V4 d) {
   const __m256d t0 = _mm256_unpacklo_pd(a.v, b.v), t1 = _mm256_unpackhi_pd(a.v, b.v);
@@ -85,7 +100,12 @@ inline X4 transpose(V4 a, V4 b, V4 c, V4 d) {
   return {_mm256_permute2f128_pd(t0, t2, 0x20), _mm256_permute2f128_pd(t1, t3, 0x20),
           _mm256_permute2f128_pd(t0, t2, 0x31)};
 }
-inline void transpose(const X4& s, V4 (&out)[4]) {
+// N V4, v[0] in lane 0, into Lanes3<N>; and back.
+template <int N>
+Lanes3<N> to_lanes(const V4* v);
+template <>
+inline X4 to_lanes<4>(const V4* v) { return transpose(v[0], v[1], v[2], v[3]); }
+inline void from_lanes(const X4& s, V4* out) {
   const __m256d t0 = _mm256_unpacklo_pd(s.x, s.y), t1 = _mm256_unpackhi_pd(s.x, s.y);
   const __m256d t2 = _mm256_unpacklo_pd(s.z, s.z), t3 = _mm256_unpackhi_pd(s.z, s.z);
   out[0].v = _mm256_permute2f128_pd(t0, t2, 0x20);
@@ -93,22 +113,88 @@ inline void transpose(const X4& s, V4 (&out)[4]) {
   out[2].v = _mm256_permute2f128_pd(t0, t2, 0x31);
   out[3].v = _mm256_permute2f128_pd(t1, t3, 0x31);
 }
+inline void transpose(const X4& s, V4 (&out)[4]) { from_lanes(s, out); }
 
-// Arithmetic on X4, each lane the IEEE operation of V4's (contact4.hpp, kernels.hpp).
+#if defined(__AVX512F__)
+template <>
+struct LaneRegister<8> {
+  using type = __m512d;
+};
+using X8 = Lanes3<8>;
+// (The halves joined and split by shuffles: GCC 12's _mm512_insertf64x4 and
+// _mm512_extractf64x4_pd warn falsely of an uninitialized value, GCC bug 105593.)
+template <>
+inline X8 to_lanes<8>(const V4* v) {
+  const X4 lo = transpose(v[0], v[1], v[2], v[3]), hi = transpose(v[4], v[5], v[6], v[7]);
+  const auto join = [](__m256d l, __m256d h) -> __m512d { return __builtin_shufflevector(l, h, 0, 1, 2, 3, 4, 5, 6, 7); };
+  return {join(lo.x, hi.x), join(lo.y, hi.y), join(lo.z, hi.z)};
+}
+inline void from_lanes(const X8& s, V4* out) {
+  const auto lo = [](__m512d a) -> __m256d { return __builtin_shufflevector(a, a, 0, 1, 2, 3); };
+  const auto hi = [](__m512d a) -> __m256d { return __builtin_shufflevector(a, a, 4, 5, 6, 7); };
+  from_lanes(X4{lo(s.x), lo(s.y), lo(s.z)}, out);
+  from_lanes(X4{hi(s.x), hi(s.y), hi(s.z)}, out + 4);
+}
+#endif
+
+// Arithmetic on registers of lanes (__m256d, or __m512d with AVX-512) and on Lanes3, each lane
+// the IEEE operation of V4's (contact4.hpp, kernels.hpp). A comparison gives a mask (a register
+// itself for __m256d, one bit per lane for __m512d), which blend() reads.
 namespace x4 {
 inline __m256d add(__m256d a, __m256d b) { return _mm256_add_pd(a, b); }
 inline __m256d sub(__m256d a, __m256d b) { return _mm256_sub_pd(a, b); }
 inline __m256d mul(__m256d a, __m256d b) { return _mm256_mul_pd(a, b); }
-inline X4 add(const X4& a, const X4& b) { return {add(a.x, b.x), add(a.y, b.y), add(a.z, b.z)}; }
-inline X4 sub(const X4& a, const X4& b) { return {sub(a.x, b.x), sub(a.y, b.y), sub(a.z, b.z)}; }
-inline X4 mul(__m256d s, const X4& a) { return {mul(s, a.x), mul(s, a.y), mul(s, a.z)}; }
-inline X4 choose(__m256d mask, const X4& yes, const X4& no) {
-  return {_mm256_blendv_pd(no.x, yes.x, mask), _mm256_blendv_pd(no.y, yes.y, mask), _mm256_blendv_pd(no.z, yes.z, mask)};
+inline __m256d div(__m256d a, __m256d b) { return _mm256_div_pd(a, b); }
+inline __m256d sqrt(__m256d a) { return _mm256_sqrt_pd(a); }
+inline __m256d max(__m256d a, __m256d b) { return _mm256_max_pd(a, b); }  // (b where either is NaN)
+inline __m256d negate(__m256d a) { return _mm256_xor_pd(a, _mm256_set1_pd(-0.0)); }
+inline __m256d greater(__m256d a, __m256d b) { return _mm256_cmp_pd(a, b, _CMP_GT_OQ); }
+inline __m256d blend(__m256d mask, __m256d no, __m256d yes) { return _mm256_blendv_pd(no, yes, mask); }
+template <int N>
+Reg<N> broadcast(double a);
+template <>
+inline __m256d broadcast<4>(double a) { return _mm256_set1_pd(a); }
+#if defined(__AVX512F__)
+inline __m512d add(__m512d a, __m512d b) { return _mm512_add_pd(a, b); }
+inline __m512d sub(__m512d a, __m512d b) { return _mm512_sub_pd(a, b); }
+inline __m512d mul(__m512d a, __m512d b) { return _mm512_mul_pd(a, b); }
+inline __m512d div(__m512d a, __m512d b) { return _mm512_div_pd(a, b); }
+// (sqrt and max in their masked form, every lane kept: the plain intrinsics are the same
+// instruction, but GCC 12 warns falsely of an uninitialized value in them, GCC bug 105593)
+inline __m512d sqrt(__m512d a) { return _mm512_mask_sqrt_pd(a, 0xff, a); }
+inline __m512d max(__m512d a, __m512d b) { return _mm512_mask_max_pd(b, 0xff, a, b); }  // (b where either is NaN)
+inline __m512d negate(__m512d a) {
+  return _mm512_castsi512_pd(_mm512_xor_si512(_mm512_castpd_si512(a), _mm512_set1_epi64(INT64_MIN)));
+}
+inline __mmask8 greater(__m512d a, __m512d b) { return _mm512_cmp_pd_mask(a, b, _CMP_GT_OQ); }
+inline __m512d blend(__mmask8 mask, __m512d no, __m512d yes) { return _mm512_mask_blend_pd(mask, no, yes); }
+template <>
+inline __m512d broadcast<8>(double a) { return _mm512_set1_pd(a); }
+#endif
+template <int N>
+Lanes3<N> add(const Lanes3<N>& a, const Lanes3<N>& b) {
+  return {add(a.x, b.x), add(a.y, b.y), add(a.z, b.z)};
+}
+template <int N>
+Lanes3<N> sub(const Lanes3<N>& a, const Lanes3<N>& b) {
+  return {sub(a.x, b.x), sub(a.y, b.y), sub(a.z, b.z)};
+}
+template <int N>
+Lanes3<N> mul(Reg<N> s, const Lanes3<N>& a) {
+  return {mul(s, a.x), mul(s, a.y), mul(s, a.z)};
+}
+template <class M, int N>
+Lanes3<N> choose(M mask, const Lanes3<N>& yes, const Lanes3<N>& no) {
+  return {blend(mask, no.x, yes.x), blend(mask, no.y, yes.y), blend(mask, no.z, yes.z)};
 }
 // (a0 b0 + a1 b1) + a2 b2, as dot() on V4
-inline __m256d dot(const X4& a, const X4& b) { return add(add(mul(a.x, b.x), mul(a.y, b.y)), mul(a.z, b.z)); }
+template <int N>
+Reg<N> dot(const Lanes3<N>& a, const Lanes3<N>& b) {
+  return add(add(mul(a.x, b.x), mul(a.y, b.y)), mul(a.z, b.z));
+}
 // (a1 b2 - a2 b1, a2 b0 - a0 b2, a0 b1 - a1 b0), as cross() on V4
-inline X4 cross(const X4& a, const X4& b) {
+template <int N>
+Lanes3<N> cross(const Lanes3<N>& a, const Lanes3<N>& b) {
   return {sub(mul(a.y, b.z), mul(a.z, b.y)), sub(mul(a.z, b.x), mul(a.x, b.z)), sub(mul(a.x, b.y), mul(a.y, b.x))};
 }
 }  // namespace x4

@@ -195,20 +195,20 @@ TEST_CASE("the contact law gives docs/MODEL.md's forces, torques and springs, co
 
 #if defined(__AVX2__)
 namespace {
-// Four contacts at once (dem/contact4.hpp) against the one-contact law, lane by lane, over the
-// same kinds of contacts as compare() and springs along the normal (nothing left after turning
-// into the tangent plane).
-template <bool Clip>
-void compare4(const gj::dem::ContactLaw<gj::dem::NormalHooke<Clip>, gj::dem::CundallStrack>& law, std::uint64_t seed,
-              int& slips) {
+// N contacts at once (dem/contact4.hpp: four with AVX2, eight with AVX-512) against the
+// one-contact law, lane by lane, over the same kinds of contacts as compare() and springs along
+// the normal (nothing left after turning into the tangent plane).
+template <int N, bool Clip>
+void compare_lanes(const gj::dem::ContactLaw<gj::dem::NormalHooke<Clip>, gj::dem::CundallStrack>& law,
+                   std::uint64_t seed, int& slips) {
   using gj::dem::V4;
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> u(-1, 1), gap(0.0, 0.05);
-  for (int c = 0; c < 5000; ++c) {
-    V4 r[4], v[4], w[4], sp[4];
-    gj::dem::ContactForce<PairVec> one[4];
-    PairVec spring_one[4];
-    for (int l = 0; l < 4; ++l) {
+  for (int c = 0; c < 20000 / N; ++c) {
+    V4 r[N], v[N], w[N], sp[N];
+    gj::dem::ContactForce<PairVec> one[N];
+    PairVec spring_one[N];
+    for (int l = 0; l < N; ++l) {
       Vec3 dir(u(rng), u(rng), u(rng));
       while (dir.squaredNorm() < 1e-6) dir = Vec3(u(rng), u(rng), u(rng));
       const Vec3 r_ij = dir.normalized() * (1.0 - gap(rng));
@@ -225,18 +225,19 @@ void compare4(const gj::dem::ContactLaw<gj::dem::NormalHooke<Clip>, gj::dem::Cun
       const Vec3 f_t = to_vec3(one[l].force) - f_n * to_vec3(r[l]).normalized();
       if (f_n > 0 && std::abs(f_t.norm() - law.tangential.mu * f_n) < 1e-9 * f_n) ++slips;
     }
-    const gj::dem::X4 r4 = gj::dem::transpose(r[0], r[1], r[2], r[3]);
-    gj::dem::X4 spring4 = gj::dem::transpose(sp[0], sp[1], sp[2], sp[3]);
-    const gj::dem::Contact4 four = gj::dem::contact4(law, r4, gj::dem::x4::dot(r4, r4), gj::dem::transpose(v[0], v[1], v[2], v[3]),
-                                                     gj::dem::transpose(w[0], w[1], w[2], w[3]), spring4, 0.002);
-    V4 f[4], t[4], s[4];
-    gj::dem::transpose(four.force, f);
-    gj::dem::transpose(four.torque, t);
-    gj::dem::transpose(spring4, s);
-    alignas(32) double overlap[4];
-    _mm256_store_pd(overlap, four.overlap);
-    for (int l = 0; l < 4; ++l) {
-      INFO("contacts " << c << ", lane " << l << " of seed " << seed);
+    const gj::dem::Lanes3<N> rn = gj::dem::to_lanes<N>(r);
+    gj::dem::Lanes3<N> spring_n = gj::dem::to_lanes<N>(sp);
+    const gj::dem::LaneContacts<N> lanes =
+        gj::dem::contact_lanes<N>(law, rn, gj::dem::x4::dot(rn, rn), gj::dem::to_lanes<N>(v), gj::dem::to_lanes<N>(w),
+                                  spring_n, 0.002);
+    V4 f[N], t[N], s[N];
+    gj::dem::from_lanes(lanes.force, f);
+    gj::dem::from_lanes(lanes.torque, t);
+    gj::dem::from_lanes(spring_n, s);
+    alignas(64) double overlap[N];
+    std::memcpy(overlap, &lanes.overlap, sizeof overlap);
+    for (int l = 0; l < N; ++l) {
+      INFO("contacts " << c << ", lane " << l << " of " << N << ", seed " << seed);
       REQUIRE(same_bits(to_vec3(one[l].force), f[l]));
       REQUIRE(same_bits(to_vec3(one[l].torque), t[l]));
       REQUIRE(same_bits(to_vec3(spring_one[l]), s[l]));
@@ -251,12 +252,25 @@ TEST_CASE("four contacts at once are bitwise the one-contact law, lane by lane",
   using Clipped = gj::dem::ContactLaw<gj::dem::NormalHooke<true>, gj::dem::CundallStrack>;
   static_assert(gj::dem::kHasContact4<Frictional> && gj::dem::kHasContact4<Clipped>);
   int slips = 0;
-  compare4(Frictional{{498.0, 2.88}, {99.6, 1.44, 0.2}}, 6, slips);
+  compare_lanes<4>(Frictional{{498.0, 2.88}, {99.6, 1.44, 0.2}}, 6, slips);
   // Both regimes were met: some contacts slip (at the cap), some do not.
   CHECK(slips > 1000);
   CHECK(slips < 19000);
-  compare4(Clipped{{498.0, 2.88}, {99.6, 1.44, 0.5}}, 7, slips);
+  compare_lanes<4>(Clipped{{498.0, 2.88}, {99.6, 1.44, 0.5}}, 7, slips);
 }
+
+#if defined(__AVX512F__)
+TEST_CASE("eight contacts at once (AVX-512) are bitwise the one-contact law, lane by lane", "[kernels]") {
+  using Frictional = gj::dem::ContactLaw<gj::dem::NormalHooke<false>, gj::dem::CundallStrack>;
+  using Clipped = gj::dem::ContactLaw<gj::dem::NormalHooke<true>, gj::dem::CundallStrack>;
+  static_assert(gj::dem::kContactLanes == 8);
+  int slips = 0;
+  compare_lanes<8>(Frictional{{498.0, 2.88}, {99.6, 1.44, 0.2}}, 16, slips);
+  CHECK(slips > 1000);
+  CHECK(slips < 19000);
+  compare_lanes<8>(Clipped{{498.0, 2.88}, {99.6, 1.44, 0.5}}, 17, slips);
+}
+#endif
 
 TEST_CASE("four wall links at once are bitwise the one-link kernel, lane by lane", "[kernels]") {
   using gj::dem::V4;
