@@ -39,7 +39,6 @@ struct LaneContacts {
   Lanes3<N> force, torque;
   Reg<N> overlap;
 };
-using Contact4 = LaneContacts<4>;
 
 // ContactLaw<NormalHooke<Clip>, CundallStrack>::operator() for N contacts (a register each) of
 // diameter 1 (pair_contact's call), r2 = dot(r_ij, r_ij): the springs are updated in place.
@@ -83,12 +82,6 @@ template <int N, bool Clip>
   out.force = add(out.force, f);
   out.torque = mul(broadcast<N>(-0.5), cross(n, f));
   return out;
-}
-// The four-contact form (tests, bench/contact_law.cpp).
-template <bool Clip>
-[[gnu::always_inline]] inline Contact4 contact4(const ContactLaw<NormalHooke<Clip>, CundallStrack>& law, const X4& r_ij,
-                                                __m256d r2, const X4& v_ij, const X4& w_sum, X4& spring, double dt) {
-  return contact_lanes<4>(law, r_ij, r2, v_ij, w_sum, spring, dt);
 }
 
 #endif
