@@ -38,18 +38,20 @@ elseif(GRANJET_AVX AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
     add_compile_options(-mavx2 -ffp-contract=off)
     message(STATUS "granjet: building with -mavx2 (GRANJET_AVX=OFF for plain x86-64)")
     # GRANJET_AVX512: the contact law on eight contacts at once, one 512-bit register per
-    # component (dem/contact4.hpp), the same IEEE operations lane by lane, so the same bits. Only
-    # the file that compiles the engine (lib/dem/laws.cpp) and the law's test
-    # (tests/CMakeLists.txt) are built so, so that Eigen's reductions elsewhere keep their four
-    # lanes and their order of additions; -mfma only because Eigen asks for it beside -mavx512f
-    # (-ffp-contract=off keeps products and sums apart). Only where the build machine runs
-    # AVX-512F (the binaries then need it).
+    # component (dem/contact4.hpp), and the wall's links likewise (dem/kernels.hpp), the same
+    # IEEE operations lane by lane, so the same bits. Only the files that compile the engine and
+    # the links (lib/dem/laws.cpp, wall_forces.cpp) and their test (tests/CMakeLists.txt) are
+    # built so, so that Eigen's reductions elsewhere keep their four lanes and their order of
+    # additions; -mfma only because Eigen asks for it beside -mavx512f (-ffp-contract=off keeps
+    # products and sums apart). Only where the build machine runs AVX-512F (the binaries then
+    # need it).
     if(GRANJET_AVX512)
       try_run(GRANJET_AVX512_RUNS GRANJET_AVX512_COMPILES ${CMAKE_BINARY_DIR}/avx512-check
               ${CMAKE_SOURCE_DIR}/cmake/avx512_check.cpp COMPILE_DEFINITIONS -mavx512f -mfma)
       if(GRANJET_AVX512_COMPILES AND GRANJET_AVX512_RUNS EQUAL 0)
         set(GRANJET_AVX512_FLAGS -mavx512f -mfma)
-        set_source_files_properties(lib/dem/laws.cpp PROPERTIES COMPILE_OPTIONS "${GRANJET_AVX512_FLAGS}")
+        set_source_files_properties(lib/dem/laws.cpp lib/dem/wall_forces.cpp PROPERTIES
+                                    COMPILE_OPTIONS "${GRANJET_AVX512_FLAGS}")
         message(STATUS "granjet: the contact law on eight lanes, -mavx512f (GRANJET_AVX512=OFF for four)")
       endif()
     endif()

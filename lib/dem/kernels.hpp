@@ -32,15 +32,16 @@ struct Link {
     return -(kp * (r - rest) + eta_p * dot(v_ab, u)) * u;
   }
 #if defined(__AVX2__)
-  // Four links at once, lane l link l (X4, vec4.hpp): each lane the IEEE operations of the
-  // operator above, in its order, so bitwise what it gives each link; one square root and three
-  // divisions for the four, where one at a time takes four of each.
-  [[nodiscard]] X4 operator()(const X4& r_ab, const X4& v_ab, __m256d rest) const {
-    const __m256d r = _mm256_sqrt_pd(x4::dot(r_ab, r_ab));
-    const X4 u = {_mm256_div_pd(r_ab.x, r), _mm256_div_pd(r_ab.y, r), _mm256_div_pd(r_ab.z, r)};
-    const __m256d m = _mm256_add_pd(_mm256_mul_pd(_mm256_set1_pd(kp), _mm256_sub_pd(r, rest)),
-                                    _mm256_mul_pd(_mm256_set1_pd(eta_p), x4::dot(v_ab, u)));
-    return x4::mul(_mm256_xor_pd(m, _mm256_set1_pd(-0.0)), u);  // (-m) u
+  // N links at once (four, or eight with AVX-512), lane l link l (Lanes3, vec4.hpp): each lane
+  // the IEEE operations of the operator above, in its order, so bitwise what it gives each
+  // link; one square root and three divisions for the N, where one at a time takes N of each.
+  template <int N>
+  [[nodiscard]] Lanes3<N> operator()(const Lanes3<N>& r_ab, const Lanes3<N>& v_ab, Reg<N> rest) const {
+    using namespace x4;
+    const Reg<N> r = x4::sqrt(dot(r_ab, r_ab));
+    const Lanes3<N> u = {div(r_ab.x, r), div(r_ab.y, r), div(r_ab.z, r)};
+    const Reg<N> m = add(mul(broadcast<N>(kp), sub(r, rest)), mul(broadcast<N>(eta_p), dot(v_ab, u)));
+    return mul(negate(m), u);  // (-m) u
   }
 #endif
 };

@@ -154,6 +154,10 @@ template <int N>
 Reg<N> broadcast(double a);
 template <>
 inline __m256d broadcast<4>(double a) { return _mm256_set1_pd(a); }
+template <int N>
+Reg<N> load(const double* p);  // p[0 .. N), unaligned
+template <>
+inline __m256d load<4>(const double* p) { return _mm256_loadu_pd(p); }
 #if defined(__AVX512F__)
 inline __m512d add(__m512d a, __m512d b) { return _mm512_add_pd(a, b); }
 inline __m512d sub(__m512d a, __m512d b) { return _mm512_sub_pd(a, b); }
@@ -170,6 +174,8 @@ inline __mmask8 greater(__m512d a, __m512d b) { return _mm512_cmp_pd_mask(a, b, 
 inline __m512d blend(__mmask8 mask, __m512d no, __m512d yes) { return _mm512_mask_blend_pd(mask, no, yes); }
 template <>
 inline __m512d broadcast<8>(double a) { return _mm512_set1_pd(a); }
+template <>
+inline __m512d load<8>(const double* p) { return _mm512_loadu_pd(p); }
 #endif
 template <int N>
 Lanes3<N> add(const Lanes3<N>& a, const Lanes3<N>& b) {

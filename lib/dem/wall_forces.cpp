@@ -13,18 +13,23 @@ void WallForces::links(const System& s) {
   const double *x = s.x.data(), *v = s.v.data();
   std::int64_t k = 0;
 #if defined(__AVX2__)
-  for (; k + 4 <= n_links; k += 4) {  // four at a time (Link on X4), bitwise what one at a time gives
-    V4 r[4], w[4];
-    for (int l = 0; l < 4; ++l) {
+  // L at a time (Link on Lanes3: eight with AVX-512, GRANJET_AVX512), bitwise what one at a
+  // time gives
+#if defined(__AVX512F__)
+  constexpr int L = 8;
+#else
+  constexpr int L = 4;
+#endif
+  for (; k + L <= n_links; k += L) {
+    V4 r[L], w[L];
+    for (int l = 0; l < L; ++l) {
       const Eigen::Index a = s.n_grains + W.links[k + l][0], b = s.n_grains + W.links[k + l][1];
       r[l] = get(x, a) - get(x, b);
       w[l] = get(v, a) - get(v, b);
     }
-    V4 f[4];
-    transpose(link_(transpose(r[0], r[1], r[2], r[3]), transpose(w[0], w[1], w[2], w[3]),
-                    _mm256_loadu_pd(W.rest.data() + k)),
-              f);
-    for (int l = 0; l < 4; ++l) put(link_force_.data(), k + l, f[l]);
+    V4 f[L];
+    from_lanes(link_(to_lanes<L>(r), to_lanes<L>(w), x4::load<L>(W.rest.data() + k)), f);
+    for (int l = 0; l < L; ++l) put(link_force_.data(), k + l, f[l]);
   }
 #endif
   for (; k < n_links; ++k) {

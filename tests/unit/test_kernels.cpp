@@ -272,27 +272,38 @@ TEST_CASE("eight contacts at once (AVX-512) are bitwise the one-contact law, lan
 }
 #endif
 
-TEST_CASE("four wall links at once are bitwise the one-link kernel, lane by lane", "[kernels]") {
+namespace {
+// N wall links at once (dem/kernels.hpp) against the one-link kernel, lane by lane.
+template <int N>
+void compare_links() {
   using gj::dem::V4;
   const gj::dem::Link link{10.0, 14.4};
   std::mt19937_64 rng(8);
   std::uniform_real_distribution<double> u(-1, 1);
-  for (int c = 0; c < 5000; ++c) {
-    V4 r[4], v[4];
-    alignas(32) double rest[4];
-    for (int l = 0; l < 4; ++l) {  // stretched and compressed links, moving apart and together
+  for (int c = 0; c < 20000 / N; ++c) {
+    V4 r[N], v[N];
+    alignas(64) double rest[N];
+    for (int l = 0; l < N; ++l) {  // stretched and compressed links, moving apart and together
       double in[6] = {1 + 0.1 * u(rng), 0.1 * u(rng), 0.1 * u(rng), u(rng), u(rng), u(rng)};
       r[l] = gj::dem::load3<V4>(in), v[l] = gj::dem::load3<V4>(in + 3);
       rest[l] = 1 + 0.05 * u(rng);
     }
-    V4 four[4];
-    gj::dem::transpose(link(gj::dem::transpose(r[0], r[1], r[2], r[3]), gj::dem::transpose(v[0], v[1], v[2], v[3]),
-                            _mm256_load_pd(rest)),
-                       four);
-    for (int l = 0; l < 4; ++l) {
-      INFO("links " << c << ", lane " << l);
-      REQUIRE(same_bits(to_vec3(link(r[l], v[l], rest[l])), four[l]));
+    V4 lanes[N];
+    gj::dem::from_lanes(link(gj::dem::to_lanes<N>(r), gj::dem::to_lanes<N>(v), gj::dem::x4::load<N>(rest)), lanes);
+    for (int l = 0; l < N; ++l) {
+      INFO("links " << c << ", lane " << l << " of " << N);
+      REQUIRE(same_bits(to_vec3(link(r[l], v[l], rest[l])), lanes[l]));
     }
   }
 }
+}  // namespace
+
+TEST_CASE("four wall links at once are bitwise the one-link kernel, lane by lane", "[kernels]") {
+  compare_links<4>();
+}
+#if defined(__AVX512F__)
+TEST_CASE("eight wall links at once (AVX-512) are bitwise the one-link kernel, lane by lane", "[kernels]") {
+  compare_links<8>();
+}
+#endif
 #endif
