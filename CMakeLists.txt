@@ -12,7 +12,7 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 option(GRANJET_SANITIZE "Build with AddressSanitizer and UBSan" OFF)
 option(GRANJET_NATIVE "Optimise for the build machine (-march=native)" OFF)
 option(GRANJET_AVX "Use AVX2 (VEX-encoded) instructions when the build machine has them" ON)
-option(GRANJET_AVX512 "With GRANJET_AVX: eight contacts at once in AVX-512 when the build machine has it" ON)
+option(GRANJET_AVX512 "With GRANJET_AVX: eight contacts and links at once in AVX-512 when the build machine has it" ON)
 option(GRANJET_LTO "Link-time optimisation and -fno-trapping-math for the Release build" OFF)
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)

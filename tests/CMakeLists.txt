@@ -3,7 +3,8 @@ include(Catch)
 
 # One Catch2 executable per test folder; ctest labels say what kind of test (and what cost) each is.
 # stability-long (minutes) is left out of the default run: make -f Makefile.runs stability-long.
-# (the eight-lane contact law's test, built as lib/dem/laws.cpp is: CMakeLists.txt, GRANJET_AVX512)
+# (the eight-lane contact law's and links' test, built as lib/dem/laws.cpp is: CMakeLists.txt,
+# GRANJET_AVX512)
 if(GRANJET_AVX512_FLAGS)
   set_source_files_properties(unit/test_kernels.cpp PROPERTIES COMPILE_OPTIONS "${GRANJET_AVX512_FLAGS}")
 endif()

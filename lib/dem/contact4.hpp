@@ -25,14 +25,6 @@ inline constexpr bool kHasContact4 = false;
 template <bool Clip>
 inline constexpr bool kHasContact4<ContactLaw<NormalHooke<Clip>, CundallStrack>> = true;
 
-// How many contacts the pair passes hand the law at once (slot_contacts4, pair_contact.hpp):
-// eight where the build has AVX-512 (GRANJET_AVX512, CMakeLists.txt), four with AVX2.
-#if defined(__AVX512F__)
-inline constexpr int kContactLanes = 8;
-#else
-inline constexpr int kContactLanes = 4;
-#endif
-
 // What the law gives N contacts (four or eight).
 template <int N>
 struct LaneContacts {

@@ -61,7 +61,7 @@ template <class Law>
 
 #if defined(__AVX2__)
 // pair_contact() for each listed slot listed[0 .. n) (list_near(); row_of: each slot's row), for
-// a law with a four-contact form (contact4.hpp): the contacts kContactLanes at a time (four, or
+// a law with a four-contact form (contact4.hpp): the contacts kLanes at a time (vec4.hpp: four, or
 // eight with AVX-512), the last ones (fewer than that) one by one. Each contact's force, torque
 // and spring are stored in its slot and its flag set; a slot whose grains are not both active
 // gets its flag cleared. The pair loops then add the stored forces in their own order
@@ -78,7 +78,7 @@ inline std::int64_t slot_contacts4(const Law& law, const PassView& s, const std:
                                    const Add& add = {}) {
   static_assert(kHasContact4<Law> && Law::needs_spin && Law::history_size == 3);
   using V = PairVec;
-  constexpr int L = kContactLanes;
+  constexpr int L = kLanes;
   Reg<L> overlap = x4::broadcast<L>(max_overlap);  // each lane std::max(its maximum, overlap)
   std::int32_t batch[L];
   std::int64_t contacts = 0;

@@ -113,8 +113,11 @@ inline void from_lanes(const X4& s, V4* out) {
   out[2].v = _mm256_permute2f128_pd(t0, t2, 0x31);
   out[3].v = _mm256_permute2f128_pd(t1, t3, 0x31);
 }
-inline void transpose(const X4& s, V4 (&out)[4]) { from_lanes(s, out); }
 
+// kLanes: the widest register of lanes the build has, what the loops over contacts and links take
+// at once (pair_contact.hpp's slot_contacts4, WallForces::links): eight where the file is built
+// with AVX-512 (GRANJET_AVX512, CMakeLists.txt), four with AVX2. (Not inline: each file keeps
+// its own, since the files built with AVX-512 and the others differ in it.)
 #if defined(__AVX512F__)
 template <>
 struct LaneRegister<8> {
@@ -135,6 +138,9 @@ inline void from_lanes(const X8& s, V4* out) {
   from_lanes(X4{lo(s.x), lo(s.y), lo(s.z)}, out);
   from_lanes(X4{hi(s.x), hi(s.y), hi(s.z)}, out + 4);
 }
+constexpr int kLanes = 8;
+#else
+constexpr int kLanes = 4;
 #endif
 
 // Arithmetic on registers of lanes (__m256d, or __m512d with AVX-512) and on Lanes3, each lane

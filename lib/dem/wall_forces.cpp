@@ -13,13 +13,8 @@ void WallForces::links(const System& s) {
   const double *x = s.x.data(), *v = s.v.data();
   std::int64_t k = 0;
 #if defined(__AVX2__)
-  // L at a time (Link on Lanes3: eight with AVX-512, GRANJET_AVX512), bitwise what one at a
-  // time gives
-#if defined(__AVX512F__)
-  constexpr int L = 8;
-#else
-  constexpr int L = 4;
-#endif
+  // kLanes at a time (Link on Lanes3, vec4.hpp), bitwise what one at a time gives
+  constexpr int L = kLanes;
   for (; k + L <= n_links; k += L) {
     V4 r[L], w[L];
     for (int l = 0; l < L; ++l) {

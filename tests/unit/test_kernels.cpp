@@ -263,7 +263,7 @@ TEST_CASE("four contacts at once are bitwise the one-contact law, lane by lane",
 TEST_CASE("eight contacts at once (AVX-512) are bitwise the one-contact law, lane by lane", "[kernels]") {
   using Frictional = gj::dem::ContactLaw<gj::dem::NormalHooke<false>, gj::dem::CundallStrack>;
   using Clipped = gj::dem::ContactLaw<gj::dem::NormalHooke<true>, gj::dem::CundallStrack>;
-  static_assert(gj::dem::kContactLanes == 8);
+  static_assert(gj::dem::kLanes == 8);
   int slips = 0;
   compare_lanes<8>(Frictional{{498.0, 2.88}, {99.6, 1.44, 0.2}}, 16, slips);
   CHECK(slips > 1000);
