@@ -13,7 +13,7 @@ Eigen::Matrix<double, 9, Eigen::Dynamic> grain_virial(const System& s, bool with
   Eigen::Matrix<double, 9, Eigen::Dynamic> w = Eigen::Matrix<double, 9, Eigen::Dynamic>::Zero(9, ng);
   // F^ji (x) r^ji = F^ij (x) r^ij: both particles of a pair get the same half.
   auto half = [&](std::int32_t k, Eigen::Index i, Eigen::Index j) {
-    const Eigen::Vector3d f = s.pair_force.col(k), r = s.x.col(i) - s.x.col(j);
+    const Eigen::Vector3d f = s.pair_force.col(k).head<3>(), r = s.x.col(i) - s.x.col(j);
     Eigen::Matrix<double, 9, 1> m;
     for (int a = 0; a < 3; ++a)
       for (int b = 0; b < 3; ++b) m[3 * a + b] = 0.5 * f[a] * r[b];

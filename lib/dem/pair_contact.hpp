@@ -26,7 +26,7 @@ template <class Law>
   SlotInput in{get(s.v, i) - get(s.v, j), zero_vector<V>(), zero_vector<V>()};
   if constexpr (Law::needs_spin) in.w_sum = get(s.w, i) + get(s.w, j);
   if constexpr (H > 0)
-    if (s.touching[k]) in.spring = load3<V>(s.history + static_cast<std::size_t>(k) * H);
+    if (s.touching[k]) in.spring = load3<V>(s.history + static_cast<std::size_t>(k) * history_stride(H));
   s.touching[k] = 1;
   return in;
 }
@@ -35,9 +35,9 @@ template <class Law>
 [[gnu::always_inline]] inline void store_slot(const PassView& s, std::int32_t k, const PairVec& spring,
                                               const PairVec& force, const PairVec& torque) {
   constexpr int H = Law::history_size;
-  if constexpr (H > 0) store3(s.history + static_cast<std::size_t>(k) * H, spring);
-  put(s.pair_force, k, force);
-  if constexpr (Law::needs_spin) put(s.pair_torque, k, torque);
+  if constexpr (H > 0) store_padded(s.history + static_cast<std::size_t>(k) * history_stride(H), spring);
+  put4(s.pair_force, k, force);
+  if constexpr (Law::needs_spin) put4(s.pair_torque, k, torque);
 }
 
 // The contact between awake grain i and its listed partner j in slot k, within contact

@@ -141,8 +141,8 @@ class ParallelPairs {
             const std::int32_t k = *h, j = s.partner[k];
             if constexpr (kHasContact4<Law>) {
               if (!s.touching[k]) continue;
-              c.force = get(s.pair_force, k);
-              c.torque = get(s.pair_torque, k);
+              c.force = get4(s.pair_force, k);
+              c.torque = get4(s.pair_torque, k);
             } else {
               const V r_ij = x_i - get(s.x, j);
               if (!pair_contact(law, s, i, ai, r_ij, dot(r_ij, r_ij), k, j, dt, c)) continue;
@@ -196,8 +196,8 @@ class ParallelPairs {
           for (auto m = s.rstart[p]; m < s.rstart[p + 1]; ++m) {
             const auto k = s.rslot[m];
             if (!s.touching[k]) continue;
-            f -= col(s.pair_force, k);
-            if constexpr (Law::needs_spin) t += col(s.pair_torque, k);
+            f -= col4(s.pair_force, k);
+            if constexpr (Law::needs_spin) t += col4(s.pair_torque, k);
           }
           col(s.a, p) = ((grain ? Vec3(col(s.a, p)) : Vec3::Zero()) + f) / kMass;
           if constexpr (Law::needs_spin)

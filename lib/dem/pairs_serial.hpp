@@ -37,8 +37,8 @@ class SerialPairs {
   using V = PairVec;
   void run(const Law& law, System& sys, double dt, const SlotRows& rows) {
     if (own_f_.cols() != sys.n_grains) {  // (zero between passes)
-      own_f_.setZero(3, sys.n_grains);
-      if constexpr (Law::needs_spin) own_t_.setZero(3, sys.n_grains);
+      own_f_.setZero(4, sys.n_grains);
+      if constexpr (Law::needs_spin) own_t_.setZero(4, sys.n_grains);
     }
     const PassView s(sys, Law::needs_spin);
     const Eigen::Index ng = s.n_grains;
@@ -56,10 +56,10 @@ class SerialPairs {
     const std::int32_t n_near = list_near<Law>(s, row_of, 0, n_slots, listed);
     // Each contact's force to i's own sum and, opposite, to j; its torque to both.
     auto add = [&](std::int32_t /*k*/, std::int32_t i, std::int32_t j, const V& force, const V& torque) {
-      put(own_f, i, get(own_f, i) + force);
+      put4(own_f, i, get4(own_f, i) + force);
       put(s.a, j, get(s.a, j) - force);
       if constexpr (Law::needs_spin) {
-        put(own_t, i, get(own_t, i) + torque);
+        put4(own_t, i, get4(own_t, i) + torque);
         if (j < ng) put(s.alpha, j, get(s.alpha, j) + torque);
       }
     };
@@ -78,11 +78,11 @@ class SerialPairs {
       }
     for (std::size_t m = 0; m < n_awake_grains; ++m) {
       const Eigen::Index i = awake[m];
-      put(s.a, i, (get(own_f, i) + get(s.a, i)) / kMass);
-      put(own_f, i, zero_vector<V>());
+      put(s.a, i, (get4(own_f, i) + get(s.a, i)) / kMass);
+      put4(own_f, i, zero_vector<V>());
       if constexpr (Law::needs_spin) {
-        put(s.alpha, i, (get(own_t, i) + get(s.alpha, i)) / kInertia);
-        put(own_t, i, zero_vector<V>());
+        put(s.alpha, i, (get4(own_t, i) + get(s.alpha, i)) / kInertia);
+        put4(own_t, i, zero_vector<V>());
       }
     }
     for (auto m = n_awake_grains; m < n_awake; ++m)  // the wall: reverse pairs only
@@ -93,7 +93,7 @@ class SerialPairs {
   }
 
  private:
-  Eigen::Matrix3Xd own_f_, own_t_;  // each grain's own sum (zero between passes)
+  Eigen::Matrix4Xd own_f_, own_t_;  // each grain's own sum, a padded record each (get4, put4; zero between passes)
   std::vector<std::int32_t> near_;  // list_near's list
 };
 

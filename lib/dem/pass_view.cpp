@@ -31,8 +31,8 @@ void SlotRows::update(const System& sys) {
 
 void fit_pair_arrays(System& s, bool spin) {
   const auto n_pairs = static_cast<Eigen::Index>(s.list.size());
-  if (s.pair_force.cols() != n_pairs) s.pair_force.setZero(3, n_pairs);
-  if (spin && s.pair_torque.cols() != n_pairs) s.pair_torque.setZero(3, n_pairs);
+  if (s.pair_force.cols() != n_pairs) s.pair_force.setZero(4, n_pairs);
+  if (spin && s.pair_torque.cols() != n_pairs) s.pair_torque.setZero(4, n_pairs);
   if (static_cast<Eigen::Index>(s.touching.size()) != n_pairs) s.touching.assign(n_pairs, 0);
 }
 

@@ -124,11 +124,11 @@ void Simulation::renumber(Scan& found) {
 void Simulation::carry_contacts(const PairList& next) {
   const PairList& from = s_.list;
   const auto n = static_cast<std::int64_t>(next.size());
-  const int h = engine_->history_size();
+  const int h = history_stride(engine_->history_size());  // (the padding is carried too)
   const bool spin = s_.has_spin;
   std::vector<char> touching(static_cast<std::size_t>(n), 0);
   decltype(s_.history) history(static_cast<std::size_t>(n) * static_cast<std::size_t>(h));  // (not written: System)
-  Eigen::Matrix3Xd force(3, n), torque(3, spin ? n : 0);
+  Eigen::Matrix4Xd force(4, n), torque(4, spin ? n : 0);
   const char* was = s_.touching.data();
   const double* old_history = s_.history.data();
   std::int64_t carried = 0;

@@ -36,7 +36,7 @@ void Simulation::contact_history(std::vector<std::array<std::int32_t, 2>>& pairs
   for (Eigen::Index i = 0; i < s_.n_grains; ++i)
     for (auto k = L.start[i]; k < L.start[i + 1]; ++k) {
       if (!s_.touching[k]) continue;  // (no spring: System)
-      const double* sp = h ? &s_.history[static_cast<std::size_t>(k) * h] : nullptr;
+      const double* sp = h ? &s_.history[static_cast<std::size_t>(k) * history_stride(h)] : nullptr;
       bool nonzero = false;
       for (int c = 0; c < h; ++c) nonzero |= sp[c] != 0;
       if (!nonzero) continue;
@@ -48,15 +48,18 @@ void Simulation::contact_history(std::vector<std::array<std::int32_t, 2>>& pairs
 void Simulation::restore(const std::vector<std::array<std::int32_t, 2>>& pairs,
                          const std::vector<double>& springs) {
   // A list holding exactly the checkpointed pairs, then remapped onto a fresh list. The pairs
-  // come sorted by (i, j) (demrun checks), so pair m is slot m and its springs go there as they are.
+  // come sorted by (i, j) (demrun checks), so pair m is slot m and its springs go there.
   const int h = engine_->history_size();
   s_.list = list_of_pairs(s_.size(), pairs);
   ++s_.list_version;
-  s_.history.assign(springs.begin(), springs.begin() + static_cast<std::ptrdiff_t>(pairs.size() * h));
+  const auto stride = static_cast<std::size_t>(history_stride(h));
+  s_.history.assign(pairs.size() * stride, 0.0);
+  for (std::size_t m = 0; m < pairs.size(); ++m)
+    std::copy_n(springs.data() + m * static_cast<std::size_t>(h), h, s_.history.data() + m * stride);
   s_.touching.assign(pairs.size(), 1);  // the checkpointed pairs were in contact
   // Their forces are recomputed by the next step; until then no slot may hold a stale one.
-  s_.pair_force.setZero(3, static_cast<Eigen::Index>(pairs.size()));
-  if (s_.has_spin) s_.pair_torque.setZero(3, static_cast<Eigen::Index>(pairs.size()));
+  s_.pair_force.setZero(4, static_cast<Eigen::Index>(pairs.size()));
+  if (s_.has_spin) s_.pair_torque.setZero(4, static_cast<Eigen::Index>(pairs.size()));
   scattering_.count(s_);
   for (Eigen::Index i = 0; i < s_.n_grains; ++i)
     if (!s_.active[i]) freeze(s_, i);

@@ -14,6 +14,11 @@
 
 namespace gj::dem {
 
+// The doubles a pair slot takes in System::history for a law whose contact state is h doubles:
+// a 3-vector spring gets a fourth double of padding, so that each slot's record is written by
+// one store (pass_view.hpp, get4 and put4).
+constexpr int history_stride(int h) { return h == 3 ? 4 : h; }
+
 // The wall as the force loop reads it: the run's gj::Wall (anchor, links and rest lengths,
 // wall-local indices) and, derived from its links, per wall particle its links in a fixed order:
 // (link index, +1 if it is links[k][0] else -1), those of particle q in [lstart[q], lstart[q + 1]).
@@ -55,9 +60,11 @@ struct System {
   // the slots whose touching flag is set; the others are left unwritten (a list build would
   // otherwise write zeros over the ~90 % of its slots that are apart, a step over each pair that
   // parts) and must not be read.
-  std::vector<double, UninitAllocator<double>> history;  // history_size doubles per pair (the tangential springs)
-  Eigen::Matrix3Xd pair_force;        // force on i of each listed pair
-  Eigen::Matrix3Xd pair_torque;       // torque on i (= on j) of each pair (has_spin only)
+  // history_size doubles per pair (the tangential springs), history_stride(history_size) apart
+  std::vector<double, UninitAllocator<double>> history;
+  // Rows 0-2: the force on i of each listed pair; row 3 is padding (pass_view.hpp, put4).
+  Eigen::Matrix4Xd pair_force;
+  Eigen::Matrix4Xd pair_torque;       // the torque on i (= on j) of each pair, likewise (has_spin only)
   std::vector<char> touching;         // per pair slot: in contact at the last force computation
   std::int64_t list_version = 0;      // changes whenever `list` (hence `awake`) is replaced
 

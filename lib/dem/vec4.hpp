@@ -35,6 +35,8 @@ inline Eigen::Vector3d zero_vector<Eigen::Vector3d>() { return Eigen::Vector3d::
 template <>
 inline Eigen::Vector3d load3<Eigen::Vector3d>(const double* p) { return Eigen::Map<const Eigen::Vector3d>(p); }
 inline void store3(double* p, const Eigen::Vector3d& v) { Eigen::Map<Eigen::Vector3d>{p} = v; }
+// p[0..2], where p[3] is padding that may be overwritten (with anything)
+inline void store_padded(double* p, const Eigen::Vector3d& v) { store3(p, v); }
 
 #if defined(__AVX2__)
 struct V4 {
@@ -75,6 +77,7 @@ inline void store3(double* p, V4 a) {
   _mm_storeu_pd(p, _mm256_castpd256_pd128(a.v));
   _mm_store_sd(p + 2, _mm256_extractf128_pd(a.v, 1));
 }
+inline void store_padded(double* p, V4 a) { _mm256_storeu_pd(p, a.v); }  // (p[3] gets lane 3)
 using PairVec = V4;
 
 // x, y and z of several 3-vectors, one register each (lane l: vector l): X4 holds four (AVX2),
@@ -94,7 +97,7 @@ struct Lanes3 {
 };
 using X4 = Lanes3<4>;
 // Four V4 (x, y, z, -) into X4, and back (lane 3 of each V4 out is not meaningful).
-inline X4 transpose(V4 a, V4 b, V4 c, V4 d) {
+[[gnu::always_inline]] inline X4 transpose(V4 a, V4 b, V4 c, V4 d) {
   const __m256d t0 = _mm256_unpacklo_pd(a.v, b.v), t1 = _mm256_unpackhi_pd(a.v, b.v);
   const __m256d t2 = _mm256_unpacklo_pd(c.v, d.v), t3 = _mm256_unpackhi_pd(c.v, d.v);
   return {_mm256_permute2f128_pd(t0, t2, 0x20), _mm256_permute2f128_pd(t1, t3, 0x20),
@@ -105,7 +108,7 @@ template <int N>
 Lanes3<N> to_lanes(const V4* v);
 template <>
 inline X4 to_lanes<4>(const V4* v) { return transpose(v[0], v[1], v[2], v[3]); }
-inline void from_lanes(const X4& s, V4* out) {
+[[gnu::always_inline]] inline void from_lanes(const X4& s, V4* out) {
   const __m256d t0 = _mm256_unpacklo_pd(s.x, s.y), t1 = _mm256_unpackhi_pd(s.x, s.y);
   const __m256d t2 = _mm256_unpacklo_pd(s.z, s.z), t3 = _mm256_unpackhi_pd(s.z, s.z);
   out[0].v = _mm256_permute2f128_pd(t0, t2, 0x20);
@@ -127,12 +130,12 @@ using X8 = Lanes3<8>;
 // (The halves joined and split by shuffles: GCC 12's _mm512_insertf64x4 and
 // _mm512_extractf64x4_pd warn falsely of an uninitialized value, GCC bug 105593.)
 template <>
-inline X8 to_lanes<8>(const V4* v) {
+[[gnu::always_inline]] inline X8 to_lanes<8>(const V4* v) {
   const X4 lo = transpose(v[0], v[1], v[2], v[3]), hi = transpose(v[4], v[5], v[6], v[7]);
   const auto join = [](__m256d l, __m256d h) -> __m512d { return __builtin_shufflevector(l, h, 0, 1, 2, 3, 4, 5, 6, 7); };
   return {join(lo.x, hi.x), join(lo.y, hi.y), join(lo.z, hi.z)};
 }
-inline void from_lanes(const X8& s, V4* out) {
+[[gnu::always_inline]] inline void from_lanes(const X8& s, V4* out) {
   const auto lo = [](__m512d a) -> __m256d { return __builtin_shufflevector(a, a, 0, 1, 2, 3); };
   const auto hi = [](__m512d a) -> __m256d { return __builtin_shufflevector(a, a, 4, 5, 6, 7); };
   from_lanes(X4{lo(s.x), lo(s.y), lo(s.z)}, out);

@@ -178,12 +178,12 @@ TEST_CASE("sliding oblique collision: tangential impulse = mu x normal impulse, 
     const auto& s = sim.system();
     if (s.contacts == 0) return;
     const Vector3d n = (s.x.col(0) - s.x.col(1)).normalized();
-    const Vector3d f = s.pair_force.col(0);
+    const Vector3d f = s.pair_force.col(0).head<3>();
     jn += f.dot(n) * p.dt;
     jt += (f - f.dot(n) * n).norm() * p.dt;
-    ang += s.pair_torque.col(0) * p.dt;
-    if (first.isZero()) first = s.pair_torque.col(0);
-    last = s.pair_torque.col(0);
+    ang += s.pair_torque.col(0).head<3>() * p.dt;
+    if (first.isZero()) first = s.pair_torque.col(0).head<3>();
+    last = s.pair_torque.col(0).head<3>();
   };
   const Vector3d w_start = sim.system().w.col(0);
   // AB2 uses the force of step k to advance from k: sum the force of every step before the last.

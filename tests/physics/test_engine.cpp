@@ -24,17 +24,19 @@ using Eigen::Vector3d;
 
 namespace {
 // Two systems' contact state is the same: the same slots touch, and those slots hold the same
-// springs, forces and torques (the others hold nothing meaningful, System).
+// springs, forces and torques (the others hold nothing meaningful, System; nor does the padding
+// of a slot's record).
 bool same_contact_state(const System& a, const System& b) {
   if (a.touching != b.touching || a.history.size() != b.history.size()) return false;
-  const std::size_t h = a.history.size() / std::max<std::size_t>(a.touching.size(), 1);
+  const std::size_t stride = a.history.size() / std::max<std::size_t>(a.touching.size(), 1);
+  const std::size_t h = stride == static_cast<std::size_t>(history_stride(3)) ? 3 : stride;
   for (std::size_t k = 0; k < a.touching.size(); ++k) {
     if (!a.touching[k]) continue;
     const auto c = static_cast<Eigen::Index>(k);
-    if (a.pair_force.col(c) != b.pair_force.col(c)) return false;
-    if (a.has_spin && a.pair_torque.col(c) != b.pair_torque.col(c)) return false;
+    if (a.pair_force.col(c).head<3>() != b.pair_force.col(c).head<3>()) return false;
+    if (a.has_spin && a.pair_torque.col(c).head<3>() != b.pair_torque.col(c).head<3>()) return false;
     for (std::size_t m = 0; m < h; ++m)
-      if (a.history[k * h + m] != b.history[k * h + m]) return false;
+      if (a.history[k * stride + m] != b.history[k * stride + m]) return false;
   }
   return true;
 }
@@ -674,5 +676,5 @@ TEST_CASE("a frictionless scene has no springs and no spin state, a frictional o
   Simulation rough(params(0.2, false), g, std::nullopt, Zone{});
   CHECK(rough.system().has_spin);
   CHECK(rough.system().w.cols() == 2);
-  CHECK(rough.system().history.size() == 3 * rough.system().list.size());
+  CHECK(rough.system().history.size() == static_cast<std::size_t>(history_stride(3)) * rough.system().list.size());
 }

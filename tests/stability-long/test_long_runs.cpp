@@ -47,7 +47,7 @@ double mechanical_energy(const Simulation& sim) {
       if (!s.touching[k]) continue;
       const double delta = kDiameter - (s.x.col(i) - s.x.col(L.partner[k])).norm();
       if (delta > 0) e += 0.5 * p.kn * delta * delta;
-      if (h) e += 0.5 * p.kt * Eigen::Map<const Vector3d>(&s.history[static_cast<std::size_t>(k) * h]).squaredNorm();
+      if (h) e += 0.5 * p.kt * Eigen::Map<const Vector3d>(&s.history[static_cast<std::size_t>(k) * history_stride(h)]).squaredNorm();
     }
   const Eigen::Index ng = s.n_grains;
   for (Eigen::Index q = 0; q < s.n_wall; ++q) e += 0.5 * p.kp * (s.x.col(ng + q) - s.wall.anchor.col(q)).squaredNorm();
@@ -168,10 +168,10 @@ TEST_CASE("a grain spinning in a hollow slides at the Coulomb limit until it sto
       for (auto k = s.list.start[0]; k < s.list.start[1]; ++k) {
         if (!s.touching[k]) continue;
         const Vector3d n = (s.x.col(0) - s.x.col(s.list.partner[k])).normalized();
-        const Vector3d f = s.pair_force.col(k);
+        const Vector3d f = s.pair_force.col(k).head<3>();
         const double f_n = f.dot(n), f_t = (f - f_n * n).norm();
         worst_coulomb = std::max(worst_coulomb, std::abs(f_t - p.mu * std::max(f_n, 0.0)) / (p.mu * f_n));
-        const double spring = Eigen::Map<const Vector3d>(&s.history[static_cast<std::size_t>(k) * 3]).norm();
+        const double spring = Eigen::Map<const Vector3d>(&s.history[static_cast<std::size_t>(k) * history_stride(3)]).norm();
         spring_max = std::max(spring_max, spring * p.kt / (p.mu * f_n));
         spring_min = std::min(spring_min, spring * p.kt / (p.mu * f_n));
       }
