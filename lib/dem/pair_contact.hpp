@@ -80,7 +80,7 @@ inline std::int64_t slot_contacts4(const Law& law, const PassView& s, const std:
   using V = PairVec;
   constexpr int L = kLanes;
   Reg<L> overlap = x4::broadcast<L>(max_overlap);  // each lane std::max(its maximum, overlap)
-  std::int32_t batch[L];
+  std::int32_t batch[L], bi[L], bj[L];  // each contact's slot and its two particles
   std::int64_t contacts = 0;
   int b = 0;
   ContactForce<V> c;
@@ -90,12 +90,12 @@ inline std::int64_t slot_contacts4(const Law& law, const PassView& s, const std:
       s.touching[k] = 0;
       continue;
     }
-    batch[b++] = k;
-    if (b < L) continue;
+    batch[b] = k, bi[b] = i, bj[b] = j;
+    if (++b < L) continue;
     b = 0;
     V r[L], g[L], w[L], sp[L];
     for (int l = 0; l < L; ++l) {
-      const std::int32_t kl = batch[l], il = row_of[kl], jl = s.partner[kl];
+      const std::int32_t kl = batch[l], il = bi[l], jl = bj[l];
       r[l] = get(s.x, il) - get(s.x, jl);
       const SlotInput in = slot_input<Law>(s, il, jl, kl);
       g[l] = in.v_ij, w[l] = in.w_sum, sp[l] = in.spring;
@@ -112,7 +112,7 @@ inline std::int64_t slot_contacts4(const Law& law, const PassView& s, const std:
     for (int l = 0; l < L; ++l) {
       const std::int32_t kl = batch[l];
       store_slot<Law>(s, kl, sp[l], f[l], t[l]);
-      add(kl, row_of[kl], s.partner[kl], f[l], t[l]);
+      add(kl, bi[l], bj[l], f[l], t[l]);
     }
     contacts += L;
   }
@@ -120,7 +120,7 @@ inline std::int64_t slot_contacts4(const Law& law, const PassView& s, const std:
   std::memcpy(lanes, &overlap, sizeof overlap);
   for (const double o : lanes) max_overlap = std::max(max_overlap, o);
   for (int l = 0; l < b; ++l) {
-    const std::int32_t k = batch[l], i = row_of[k], j = s.partner[k];
+    const std::int32_t k = batch[l], i = bi[l], j = bj[l];
     const V r_ij = get(s.x, i) - get(s.x, j);
     pair_contact(law, s, i, true, r_ij, dot(r_ij, r_ij), k, j, dt, c);
     add(k, i, j, c.force, c.torque);
