@@ -26,7 +26,7 @@ template <class Law>
   SlotInput in{get(s.v, i) - get(s.v, j), zero_vector<V>(), zero_vector<V>()};
   if constexpr (Law::needs_spin) in.w_sum = get(s.w, i) + get(s.w, j);
   if constexpr (H > 0)
-    if (s.touching[k]) in.spring = load3<V>(s.history + static_cast<std::size_t>(k) * history_stride(H));
+    in.spring = load3_if<V>(s.history + static_cast<std::size_t>(k) * history_stride(H), s.touching[k] != 0);
   s.touching[k] = 1;
   return in;
 }

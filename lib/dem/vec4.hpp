@@ -30,10 +30,16 @@ template <class V>
 V zero_vector();
 template <class V>
 V load3(const double* p);  // p[0..2]
+template <class V>
+V load3_if(const double* p, bool on);  // load3(p) where `on`, else zero
 template <>
 inline Eigen::Vector3d zero_vector<Eigen::Vector3d>() { return Eigen::Vector3d::Zero(); }
 template <>
 inline Eigen::Vector3d load3<Eigen::Vector3d>(const double* p) { return Eigen::Map<const Eigen::Vector3d>(p); }
+template <>
+inline Eigen::Vector3d load3_if<Eigen::Vector3d>(const double* p, bool on) {
+  return on ? Eigen::Vector3d(Eigen::Map<const Eigen::Vector3d>(p)) : Eigen::Vector3d::Zero();
+}
 inline void store3(double* p, const Eigen::Vector3d& v) { Eigen::Map<Eigen::Vector3d>{p} = v; }
 // p[0..2], where p[3] is padding that may be overwritten (with anything)
 inline void store_padded(double* p, const Eigen::Vector3d& v) { store3(p, v); }
@@ -72,6 +78,13 @@ inline V4 zero_vector<V4>() { return {_mm256_setzero_pd()}; }
 template <>
 inline V4 load3<V4>(const double* p) {
   return {_mm256_maskload_pd(p, _mm256_set_epi64x(0, -1, -1, -1))};
+}
+// (without a branch: no lane is read where off, so p need not hold anything meaningful then; a
+// branch on a slot's flag is mispredicted whenever a contact starts)
+template <>
+inline V4 load3_if<V4>(const double* p, bool on) {
+  const __m256i lanes = _mm256_and_si256(_mm256_set1_epi64x(-static_cast<std::int64_t>(on)), _mm256_set_epi64x(0, -1, -1, -1));
+  return {_mm256_maskload_pd(p, lanes)};
 }
 inline void store3(double* p, V4 a) {
   _mm_storeu_pd(p, _mm256_castpd256_pd128(a.v));
