@@ -53,15 +53,51 @@ inline std::int32_t list_near(const PassView& s, const std::int32_t* row_of, std
   const __m256d touch2 = _mm256_set1_pd(Law::range2), zero = _mm256_setzero_pd();
   __m128i kv = _mm_add_epi32(_mm_set1_epi32(k0), _mm_setr_epi32(0, 1, 2, 3));
   const __m128i four = _mm_set1_epi32(4);
+  // r_ij of slot kk squared lane by lane
+  const auto sq = [&](std::int32_t kk) {
+    const __m256d r = _mm256_sub_pd(load3<V4>(x + 3 * static_cast<std::int64_t>(row_of[kk])).v,
+                                    load3<V4>(x + 3 * static_cast<std::int64_t>(s.partner[kk])).v);
+    return _mm256_mul_pd(r, r);
+  };
+  // the squared distances of slots kk .. kk + 3, as dot(): (x^2 + y^2) + z^2
+  const auto q4 = [&](std::int32_t kk) {
+    const X4 sq4 = transpose(V4{sq(kk)}, V4{sq(kk + 1)}, V4{sq(kk + 2)}, V4{sq(kk + 3)});
+    return _mm256_add_pd(_mm256_add_pd(sq4.x, sq4.y), sq4.z);
+  };
+#if defined(__AVX512F__)
+  // Eight slots at a time where the file is built with AVX-512: one comparison of eight
+  // distances into a mask, the kept slots packed by a compress (the same test, so the same list).
+  static constexpr std::array<std::uint64_t, 256> keep8 = [] {
+    std::array<std::uint64_t, 256> t{};
+    for (int mask = 0; mask < 256; ++mask)
+      for (int l = 0; l < 8; ++l)
+        if (mask >> l & 1) t[mask] |= std::uint64_t{0xff} << (8 * l);
+    return t;
+  }();
+  const __m512d touch2_8 = _mm512_set1_pd(Law::range2), zero8 = _mm512_setzero_pd();
+  // the slots' numbers in lanes 0-7 (lanes 8-15 are never kept); the halves are taken by
+  // shuffles, since GCC 12's cast intrinsics warn falsely (GCC bug 105593)
+  using I16 = std::int32_t __attribute__((vector_size(64)));
+  using I8 = std::int32_t __attribute__((vector_size(32)));
+  I16 kv8 = I16{0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15} + k0;
+  for (; k + 8 <= k1; k += 8, kv8 += 8) {
+    const __m256d lo = q4(k), hi = q4(k + 4);
+    const __m512d q = __builtin_shufflevector(lo, hi, 0, 1, 2, 3, 4, 5, 6, 7);
+    // within: !(q >= range2) && q != 0, as below
+    const __mmask8 in = _mm512_mask_cmp_pd_mask(_mm512_cmp_pd_mask(q, touch2_8, _CMP_NGE_UQ), q, zero8, _CMP_NEQ_UQ);
+    const I16 packed = reinterpret_cast<I16>(_mm512_maskz_compress_epi32(in, reinterpret_cast<__m512i>(kv8)));
+    const I8 low = __builtin_shufflevector(packed, packed, 0, 1, 2, 3, 4, 5, 6, 7);
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(listed + n_near), reinterpret_cast<__m256i>(low));
+    n_near += __builtin_popcount(static_cast<unsigned>(in));
+    std::uint64_t t;
+    std::memcpy(&t, s.touching + k, 8);
+    t &= keep8[in];
+    std::memcpy(s.touching + k, &t, 8);
+  }
+  kv = _mm_add_epi32(_mm_set1_epi32(k), _mm_setr_epi32(0, 1, 2, 3));
+#endif
   for (; k + 4 <= k1; k += 4, kv = _mm_add_epi32(kv, four)) {
-    // r_ij of the four slots squared lane by lane, then turned into x^2, y^2, z^2 of the four
-    const auto sq = [&](std::int32_t kk) {
-      const __m256d r = _mm256_sub_pd(load3<V4>(x + 3 * static_cast<std::int64_t>(row_of[kk])).v,
-                                      load3<V4>(x + 3 * static_cast<std::int64_t>(s.partner[kk])).v);
-      return _mm256_mul_pd(r, r);
-    };
-    const X4 sq4 = transpose(V4{sq(k)}, V4{sq(k + 1)}, V4{sq(k + 2)}, V4{sq(k + 3)});
-    const __m256d q = _mm256_add_pd(_mm256_add_pd(sq4.x, sq4.y), sq4.z);  // as dot(): (x^2 + y^2) + z^2
+    const __m256d q = q4(k);
     // within: !(q >= range2) && q != 0 (NaN goes on to contact(), as it always did)
     const int in = _mm256_movemask_pd(
         _mm256_andnot_pd(_mm256_cmp_pd(q, touch2, _CMP_GE_OQ), _mm256_cmp_pd(q, zero, _CMP_NEQ_UQ)));

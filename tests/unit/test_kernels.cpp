@@ -3,16 +3,22 @@
 // old springs, sticking and slipping, the frictionless law, clipped and unclipped normals; so do
 // the wall's tether and link. The physics of the law itself is tested against analytic collisions
 // in tests/physics; here the law is also checked, contact by contact, against the formulas of
-// docs/MODEL.md written out again in this file.
+// docs/MODEL.md written out again in this file. The force pass's distance filter, which picks the
+// slots the law sees, is checked against the test per slot.
 #include <catch2/catch.hpp>
 
 #include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <random>
+#include <utility>
+#include <vector>
 
 #include "dem/contact4.hpp"
 #include "dem/kernels.hpp"
+#include "dem/near_filter.hpp"
+#include "dem/pass_view.hpp"
+#include "dem/system.hpp"
 
 using gj::dem::PairVec;
 using gj::dem::Vec3;
@@ -307,3 +313,64 @@ TEST_CASE("eight wall links at once (AVX-512) are bitwise the one-link kernel, l
 }
 #endif
 #endif
+
+// The distance filter of the force pass (dem/near_filter.hpp: eight slots at a time where this
+// file is built with AVX-512, four with AVX2, then one by one) against the test written out per
+// slot: listed are exactly the slots in [k0, k1) with r2 = (x^2 + y^2) + z^2 below the law's
+// range2 and not zero (a NaN distance is listed, for the law to meet), in slot order; each slot's
+// flag is kept where listed and cleared elsewhere in the range, and left alone outside it.
+TEST_CASE("the distance filter lists the slots within contact distance, in slot order", "[kernels]") {
+  using Law = gj::dem::ContactLaw<gj::dem::NormalHooke<false>, gj::dem::CundallStrack>;
+  std::mt19937_64 rng(21);
+  std::uniform_real_distribution<double> u(-0.75, 0.75);
+  std::uniform_int_distribution<int> flag(0, 1);
+  constexpr int n = 80, n_slots = 1003;
+  gj::dem::System s;
+  s.x.resize(3, n);
+  for (int i = 0; i < n; ++i) s.x.col(i) = Vec3(u(rng), u(rng), u(rng));  // distances 0 to 2.6, half within 1
+  s.x.col(1) = s.x.col(0);                                                // at distance zero
+  s.x.col(3) = s.x.col(2) + Vec3(1.0, 0, 0);                              // exactly d: apart
+  s.x.col(5) = s.x.col(4) + Vec3(0, 1.0 - 1e-9, 0);                       // just within
+  s.x(0, 6) = std::nan("");
+  std::uniform_int_distribution<int> particle(0, n - 1);
+  std::vector<std::int32_t> row_of(n_slots);
+  s.list.partner.resize(n_slots);
+  s.touching.resize(n_slots);
+  for (int k = 0; k < n_slots; ++k) {
+    row_of[k] = particle(rng), s.list.partner[k] = particle(rng);
+    s.touching[k] = static_cast<char>(flag(rng));
+  }
+  // the special pairs, in the eight-slot, four-slot and one-slot parts of several ranges
+  for (const int k : {2, 13, 21, 998, 1001}) row_of[k] = 0, s.list.partner[k] = 1;
+  for (const int k : {3, 14, 22, 999}) row_of[k] = 2, s.list.partner[k] = 3;
+  for (const int k : {4, 15, 29, 1000}) row_of[k] = 5, s.list.partner[k] = 4;
+  for (const int k : {5, 16, 30, 1002}) row_of[k] = 6, s.list.partner[k] = 7;
+  const auto within = [&](int k) {
+    const Vec3 r = s.x.col(row_of[k]) - s.x.col(s.list.partner[k]);
+    const double q = (r[0] * r[0] + r[1] * r[1]) + r[2] * r[2];
+    return !(q >= Law::range2) && q != 0.0;
+  };
+  REQUIRE(!within(2));
+  REQUIRE(!within(3));
+  REQUIRE(within(4));
+  REQUIRE(within(5));
+  const std::vector<char> flags = s.touching;
+  int listed_in_all = 0;
+  for (const auto& [k0, k1] : std::vector<std::pair<int, int>>{{0, n_slots}, {5, n_slots - 2}, {3, 12}, {0, 7}, {9, 9}, {13, 29}}) {
+    INFO("slots " << k0 << " to " << k1);
+    s.touching = flags;
+    std::vector<std::int32_t> listed(static_cast<std::size_t>(k1 - k0));
+    const gj::dem::PassView view(s, false);
+    const std::int32_t n_near = gj::dem::list_near<Law>(view, row_of.data(), k0, k1, listed.data());
+    std::vector<std::int32_t> expected;
+    for (int k = k0; k < k1; ++k)
+      if (within(k)) expected.push_back(k);
+    REQUIRE(std::vector<std::int32_t>(listed.begin(), listed.begin() + n_near) == expected);
+    for (int k = 0; k < n_slots; ++k) {
+      const bool in_range = k >= k0 && k < k1;
+      REQUIRE(s.touching[k] == (in_range ? static_cast<char>(flags[k] && within(k)) : flags[k]));
+    }
+    listed_in_all += n_near;
+  }
+  CHECK(listed_in_all > 800);  // both kinds met, in every part
+}
