@@ -1,7 +1,7 @@
 #pragma once
 // The distance filter of the force pass: which slots of the pair list are within contact
 // distance, over a range of slots at once, without a branch per slot (four slots at a time
-// with AVX2).
+// with AVX2, eight where the file is built with AVX-512).
 #include <array>
 #include <cstdint>
 #include <cstring>
@@ -18,8 +18,8 @@ namespace gj::dem {
 // its flag cleared; its other slot state is left as it is, no longer meaningful, System). A
 // listed slot keeps its flag, which pair_contact() reads (pair_contact.hpp). Returns how many
 // were listed. (No branch on the test, which few slots pass, at random: a branch would be
-// mispredicted often, docs/PERFORMANCE.md "The pair list"; on AVX2 four slots are tested at
-// once.) The distance is that of pair_contact(): r2 = dot(r_ij, r_ij), r_ij = x_i - x_j.
+// mispredicted often, docs/PERFORMANCE.md "The pair list"; four or eight slots are tested at
+// once, tests/unit/test_kernels.cpp.) The distance is that of pair_contact(): r2 = dot(r_ij, r_ij), r_ij = x_i - x_j.
 template <class Law>
 inline std::int32_t list_near(const PassView& s, const std::int32_t* row_of, std::int32_t k0, std::int32_t k1,
                               std::int32_t* listed) {
