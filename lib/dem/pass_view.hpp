@@ -43,10 +43,10 @@ inline PairVec get(const double* p, Eigen::Index i) { return load3<PairVec>(p + 
 inline void put(double* p, Eigen::Index i, const PairVec& v) { store3(p + 3 * i, v); }
 // Column i of a 4 x n array whose fourth row is padding (the pair slots' forces and torques,
 // the one-thread pass's own sums): x, y and z read as above, all four written at once. A record
-// of four doubles lies within one 32-byte block, never across two cache lines, and is written by
-// one store (a record of three takes a 16-byte and an 8-byte store, and its load spans both):
-// docs/PERFORMANCE.md, "Records of four doubles". What the fourth row holds is not defined, and
-// nothing reads it.
+// of four doubles is written by one store (a record of three takes a 16-byte and an 8-byte store,
+// and its load spans both), and in Eigen's arrays, aligned to 32 bytes, it never spans two cache
+// lines: docs/PERFORMANCE.md, "Records of four doubles". What the fourth row holds is not
+// defined, and nothing reads it.
 inline PairVec get4(const double* p, Eigen::Index i) { return load3<PairVec>(p + 4 * i); }
 inline void put4(double* p, Eigen::Index i, const PairVec& v) { store_padded(p + 4 * i, v); }
 inline Eigen::Map<const Vec3> col4(const double* p, Eigen::Index i) { return Eigen::Map<const Vec3>(p + 4 * i); }
