@@ -51,8 +51,6 @@ inline std::int32_t list_near(const PassView& s, const std::int32_t* row_of, std
   }();
   const double* x = s.x;
   const __m256d touch2 = _mm256_set1_pd(Law::range2), zero = _mm256_setzero_pd();
-  __m128i kv = _mm_add_epi32(_mm_set1_epi32(k0), _mm_setr_epi32(0, 1, 2, 3));
-  const __m128i four = _mm_set1_epi32(4);
   // r_ij of slot kk squared lane by lane
   const auto sq = [&](std::int32_t kk) {
     const __m256d r = _mm256_sub_pd(load3<V4>(x + 3 * static_cast<std::int64_t>(row_of[kk])).v,
@@ -75,14 +73,13 @@ inline std::int32_t list_near(const PassView& s, const std::int32_t* row_of, std
     return t;
   }();
   const __m512d touch2_8 = _mm512_set1_pd(Law::range2), zero8 = _mm512_setzero_pd();
-  // the slots' numbers in lanes 0-7 (lanes 8-15 are never kept); the halves are taken by
-  // shuffles, since GCC 12's cast intrinsics warn falsely (GCC bug 105593)
+  // the slots' numbers in lanes 0-7 (lanes 8-15 are never kept); the low half is taken by a
+  // shuffle, as in join_halves (vec4.hpp)
   using I16 = std::int32_t __attribute__((vector_size(64)));
   using I8 = std::int32_t __attribute__((vector_size(32)));
   I16 kv8 = I16{0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15} + k0;
   for (; k + 8 <= k1; k += 8, kv8 += 8) {
-    const __m256d lo = q4(k), hi = q4(k + 4);
-    const __m512d q = __builtin_shufflevector(lo, hi, 0, 1, 2, 3, 4, 5, 6, 7);
+    const __m512d q = join_halves(q4(k), q4(k + 4));
     // within: !(q >= range2) && q != 0, as below
     const __mmask8 in = _mm512_mask_cmp_pd_mask(_mm512_cmp_pd_mask(q, touch2_8, _CMP_NGE_UQ), q, zero8, _CMP_NEQ_UQ);
     const I16 packed = reinterpret_cast<I16>(_mm512_maskz_compress_epi32(in, reinterpret_cast<__m512i>(kv8)));
@@ -94,9 +91,10 @@ inline std::int32_t list_near(const PassView& s, const std::int32_t* row_of, std
     t &= keep8[in];
     std::memcpy(s.touching + k, &t, 8);
   }
-  kv = _mm_add_epi32(_mm_set1_epi32(k), _mm_setr_epi32(0, 1, 2, 3));
 #endif
-  for (; k + 4 <= k1; k += 4, kv = _mm_add_epi32(kv, four)) {
+  const __m128i four = _mm_set1_epi32(4);
+  for (__m128i kv = _mm_add_epi32(_mm_set1_epi32(k), _mm_setr_epi32(0, 1, 2, 3)); k + 4 <= k1;
+       k += 4, kv = _mm_add_epi32(kv, four)) {
     const __m256d q = q4(k);
     // within: !(q >= range2) && q != 0 (NaN goes on to contact(), as it always did)
     const int in = _mm256_movemask_pd(

@@ -140,19 +140,22 @@ struct LaneRegister<8> {
   using type = __m512d;
 };
 using X8 = Lanes3<8>;
-// (The halves joined and split by shuffles: GCC 12's _mm512_insertf64x4 and
-// _mm512_extractf64x4_pd warn falsely of an uninitialized value, GCC bug 105593.)
+// Two 256-bit halves joined into one 512-bit register, and its halves taken apart, by shuffles
+// (GCC 12's _mm512_insertf64x4 and _mm512_extractf64x4_pd warn falsely of an uninitialized
+// value, GCC bug 105593).
+[[gnu::always_inline]] inline __m512d join_halves(__m256d lo, __m256d hi) {
+  return __builtin_shufflevector(lo, hi, 0, 1, 2, 3, 4, 5, 6, 7);
+}
+[[gnu::always_inline]] inline __m256d low_half(__m512d a) { return __builtin_shufflevector(a, a, 0, 1, 2, 3); }
+[[gnu::always_inline]] inline __m256d high_half(__m512d a) { return __builtin_shufflevector(a, a, 4, 5, 6, 7); }
 template <>
 [[gnu::always_inline]] inline X8 to_lanes<8>(const V4* v) {
   const X4 lo = transpose(v[0], v[1], v[2], v[3]), hi = transpose(v[4], v[5], v[6], v[7]);
-  const auto join = [](__m256d l, __m256d h) -> __m512d { return __builtin_shufflevector(l, h, 0, 1, 2, 3, 4, 5, 6, 7); };
-  return {join(lo.x, hi.x), join(lo.y, hi.y), join(lo.z, hi.z)};
+  return {join_halves(lo.x, hi.x), join_halves(lo.y, hi.y), join_halves(lo.z, hi.z)};
 }
 [[gnu::always_inline]] inline void from_lanes(const X8& s, V4* out) {
-  const auto lo = [](__m512d a) -> __m256d { return __builtin_shufflevector(a, a, 0, 1, 2, 3); };
-  const auto hi = [](__m512d a) -> __m256d { return __builtin_shufflevector(a, a, 4, 5, 6, 7); };
-  from_lanes(X4{lo(s.x), lo(s.y), lo(s.z)}, out);
-  from_lanes(X4{hi(s.x), hi(s.y), hi(s.z)}, out + 4);
+  from_lanes(X4{low_half(s.x), low_half(s.y), low_half(s.z)}, out);
+  from_lanes(X4{high_half(s.x), high_half(s.y), high_half(s.z)}, out + 4);
 }
 constexpr int kLanes = 8;
 #else
