@@ -29,8 +29,10 @@ namespace gj::dem {
 // all rows, each slot's row read from `rows` (SlotRows; rows are short, and a loop per row
 // pays a mispredicted exit for each): i's own sum is kept in own_f_ and own_t_ (their storage
 // zero between passes) and finished after the loop, a_i = (own + reverse) / m in the same
-// order of additions as a loop per row. The wall's tethers and links follow
-// (WallForces::serial).
+// order of additions as a loop per row. Only the rows that had a contact are zeroed again
+// afterwards (most have none, and rewriting their zeros costs a store per grain): the loop
+// notes each row as its first contact arrives (the contacts come in slot order, so a row's
+// contacts are consecutive). The wall's tethers and links follow (WallForces::serial).
 template <class Law>
 class SerialPairs {
  public:
@@ -54,8 +56,14 @@ class SerialPairs {
     near_.resize(static_cast<std::size_t>(n_slots));
     std::int32_t* const listed = near_.data();
     const std::int32_t n_near = list_near<Law>(s, row_of, 0, n_slots, listed);
+    hit_.resize(static_cast<std::size_t>(ng) + 1);  // (one past: each contact writes its entry)
+    std::int32_t* const hit = hit_.data();  // the rows with a contact, each once
+    std::int32_t n_hit = 0, last_i = -1;
     // Each contact's force to i's own sum and, opposite, to j; its torque to both.
     auto add = [&](std::int32_t /*k*/, std::int32_t i, std::int32_t j, const V& force, const V& torque) {
+      hit[n_hit] = i;  // (kept where i is new: no branch)
+      n_hit += i != last_i;
+      last_i = i;
       put4(own_f, i, get4(own_f, i) + force);
       put(s.a, j, get(s.a, j) - force);
       if constexpr (Law::needs_spin) {
@@ -79,11 +87,11 @@ class SerialPairs {
     for (std::size_t m = 0; m < n_awake_grains; ++m) {
       const Eigen::Index i = awake[m];
       put(s.a, i, (get4(own_f, i) + get(s.a, i)) / kMass);
-      put4(own_f, i, zero_vector<V>());
-      if constexpr (Law::needs_spin) {
-        put(s.alpha, i, (get4(own_t, i) + get(s.alpha, i)) / kInertia);
-        put4(own_t, i, zero_vector<V>());
-      }
+      if constexpr (Law::needs_spin) put(s.alpha, i, (get4(own_t, i) + get(s.alpha, i)) / kInertia);
+    }
+    for (std::int32_t h = 0; h < n_hit; ++h) {
+      put4(own_f, hit[h], zero_vector<V>());
+      if constexpr (Law::needs_spin) put4(own_t, hit[h], zero_vector<V>());
     }
     for (auto m = n_awake_grains; m < n_awake; ++m)  // the wall: reverse pairs only
       col(s.a, awake[m]) = (Vec3::Zero() + col(s.a, awake[m])) / kMass;
@@ -95,6 +103,7 @@ class SerialPairs {
  private:
   Eigen::Matrix4Xd own_f_, own_t_;  // each grain's own sum, a padded record each (get4, put4; zero between passes)
   std::vector<std::int32_t> near_;  // list_near's list
+  std::vector<std::int32_t> hit_;   // the rows with a contact in this pass
 };
 
 }  // namespace gj::dem
