@@ -1,5 +1,7 @@
 #include "dem/engine.hpp"
 
+#include <stdexcept>
+
 #include "dem/laws.hpp"
 
 namespace gj::dem {
@@ -8,6 +10,7 @@ namespace gj::dem {
 std::unique_ptr<ForceEngine> make_engine(const DemParams::Resolved& p) { return contact_model(p)->engine(p); }
 
 Eigen::Matrix<double, 9, Eigen::Dynamic> grain_virial(const System& s, bool with_wall) {
+  if (!s.pair_records) throw std::logic_error("grain_virial: the pair passes keep no pair forces (System::pair_records)");
   const Eigen::Index ng = s.n_grains;
   const auto& L = s.list;
   Eigen::Matrix<double, 9, Eigen::Dynamic> w = Eigen::Matrix<double, 9, Eigen::Dynamic>::Zero(9, ng);

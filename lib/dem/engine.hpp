@@ -47,7 +47,8 @@ std::unique_ptr<ForceEngine> make_engine(const DemParams::Resolved& p);
 
 // The contact virial of each grain, W_i = (1/2) sum_j F^ij (x) r^ij (row = force component),
 // from the pair forces of the last compute(): 9 x n_grains, row-major 3x3 per grain.
-// with_wall = false leaves the grain-wall contacts out (only grain pairs).
+// with_wall = false leaves the grain-wall contacts out (only grain pairs). Throws
+// std::logic_error where the passes keep no pair forces (System::pair_records).
 Eigen::Matrix<double, 9, Eigen::Dynamic> grain_virial(const System& s, bool with_wall = true);
 
 }  // namespace gj::dem

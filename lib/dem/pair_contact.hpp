@@ -30,22 +30,24 @@ template <class Law>
   s.touching[k] = 1;
   return in;
 }
-// A contact's spring, force and torque into slot k.
-template <class Law>
+// A contact's spring into slot k, and with Records its force and torque (System::pair_records).
+template <class Law, bool Records>
 [[gnu::always_inline]] inline void store_slot(const PassView& s, std::int32_t k, const PairVec& spring,
                                               const PairVec& force, const PairVec& torque) {
   constexpr int H = Law::history_size;
   if constexpr (H > 0) store_padded(s.history + static_cast<std::size_t>(k) * history_stride(H), spring);
-  put4(s.pair_force, k, force);
-  if constexpr (Law::needs_spin) put4(s.pair_torque, k, torque);
+  if constexpr (Records) {
+    put4(s.pair_force, k, force);
+    if constexpr (Law::needs_spin) put4(s.pair_torque, k, torque);
+  }
 }
 
 // The contact between awake grain i and its listed partner j in slot k, within contact
 // distance (list_near(), near_filter.hpp): false when apart all the same (either of them
-// inactive). Otherwise stores the pair's force (and torque) and spring in its slot and returns
-// them in c; a pair that was apart starts from a zero spring. (Always inlined into the pair
-// loops, whose registers it shares.)
-template <class Law>
+// inactive). Otherwise stores the pair's spring (and with Records its force and torque) in its
+// slot and returns them in c; a pair that was apart starts from a zero spring. (Always inlined
+// into the pair loops, whose registers it shares.)
+template <class Law, bool Records = true>
 [[gnu::always_inline]] inline bool pair_contact(const Law& law, const PassView& s, Eigen::Index i, bool ai,
                                                 const PairVec& r_ij, double r2, std::int32_t k, std::int32_t j,
                                                 double dt, ContactForce<PairVec>& c) {
@@ -55,15 +57,15 @@ template <class Law>
   }
   SlotInput in = slot_input<Law>(s, i, j, k);
   c = law(r_ij, r2, in.v_ij, in.w_sum, &in.spring, dt);
-  store_slot<Law>(s, k, in.spring, c.force, c.torque);
+  store_slot<Law, Records>(s, k, in.spring, c.force, c.torque);
   return true;
 }
 
 #if defined(__AVX2__)
 // pair_contact() for each listed slot listed[0 .. n) (list_near(); row_of: each slot's row), for
 // a law with a four-contact form (contact4.hpp): the contacts kLanes at a time (vec4.hpp: four, or
-// eight with AVX-512), the last ones (fewer than that) one by one. Each contact's force, torque
-// and spring are stored in its slot and its flag set; a slot whose grains are not both active
+// eight with AVX-512), the last ones (fewer than that) one by one. Each contact's spring (and
+// with Records its force and torque) is stored in its slot and its flag set; a slot whose grains are not both active
 // gets its flag cleared. The pair loops then add the stored forces in their own order
 // (pairs_serial.hpp, pairs_parallel.hpp). Returns the number of contacts; max_overlap becomes
 // the largest of it and their overlaps (as std::max over them in slot order: the same value).
@@ -72,7 +74,7 @@ template <class Law>
 struct NoAdd {
   void operator()(std::int32_t, std::int32_t, std::int32_t, const PairVec&, const PairVec&) const {}
 };
-template <class Law, class Add = NoAdd>
+template <class Law, bool Records = true, class Add = NoAdd>
 inline std::int64_t slot_contacts4(const Law& law, const PassView& s, const std::int32_t* row_of,
                                    const std::int32_t* listed, std::int32_t n, double dt, double& max_overlap,
                                    const Add& add = {}) {
@@ -111,7 +113,7 @@ inline std::int64_t slot_contacts4(const Law& law, const PassView& s, const std:
     from_lanes(spring, sp);
     for (int l = 0; l < L; ++l) {
       const std::int32_t kl = batch[l];
-      store_slot<Law>(s, kl, sp[l], f[l], t[l]);
+      store_slot<Law, Records>(s, kl, sp[l], f[l], t[l]);
       add(kl, bi[l], bj[l], f[l], t[l]);
     }
     contacts += L;
@@ -122,7 +124,7 @@ inline std::int64_t slot_contacts4(const Law& law, const PassView& s, const std:
   for (int l = 0; l < b; ++l) {
     const std::int32_t k = batch[l], i = bi[l], j = bj[l];
     const V r_ij = get(s.x, i) - get(s.x, j);
-    pair_contact(law, s, i, true, r_ij, dot(r_ij, r_ij), k, j, dt, c);
+    pair_contact<Law, Records>(law, s, i, true, r_ij, dot(r_ij, r_ij), k, j, dt, c);
     add(k, i, j, c.force, c.torque);
     max_overlap = std::max(max_overlap, c.overlap);
     ++contacts;

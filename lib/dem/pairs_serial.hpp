@@ -32,12 +32,23 @@ namespace gj::dem {
 // order of additions as a loop per row. Only the rows that had a contact are zeroed again
 // afterwards (most have none, and rewriting their zeros costs a store per grain): the loop
 // notes each row as its first contact arrives (the contacts come in slot order, so a row's
-// contacts are consecutive). The wall's tethers and links follow (WallForces::serial).
+// contacts are consecutive). The wall's tethers and links follow (WallForces::serial). Each
+// contact's force and torque go to its slot as well only where System::pair_records is set:
+// nothing else on one thread reads them.
 template <class Law>
 class SerialPairs {
  public:
   using V = PairVec;
   void run(const Law& law, System& sys, double dt, const SlotRows& rows) {
+    if (sys.pair_records)
+      pass<true>(law, sys, dt, rows);
+    else
+      pass<false>(law, sys, dt, rows);
+  }
+
+ private:
+  template <bool Records>
+  void pass(const Law& law, System& sys, double dt, const SlotRows& rows) {
     if (own_f_.cols() != sys.n_grains) {  // (zero between passes)
       own_f_.setZero(4, sys.n_grains);
       if constexpr (Law::needs_spin) own_t_.setZero(4, sys.n_grains);
@@ -73,13 +84,13 @@ class SerialPairs {
     };
 #if defined(__AVX2__)
     if constexpr (kHasContact4<Law>)  // (four contacts at a time, each added as it comes)
-      contacts = slot_contacts4(law, s, row_of, listed, n_near, dt, max_overlap, add);
+      contacts = slot_contacts4<Law, Records>(law, s, row_of, listed, n_near, dt, max_overlap, add);
 #endif
     if constexpr (!kHasContact4<Law>)
       for (std::int32_t h = 0; h < n_near; ++h) {
         const std::int32_t k = listed[h], i = row_of[k], j = s.partner[k];
         const V r_ij = get(s.x, i) - get(s.x, j);
-        if (!pair_contact(law, s, i, s.active[i], r_ij, dot(r_ij, r_ij), k, j, dt, c)) continue;
+        if (!pair_contact<Law, Records>(law, s, i, s.active[i], r_ij, dot(r_ij, r_ij), k, j, dt, c)) continue;
         add(k, i, j, c.force, c.torque);
         ++contacts;
         max_overlap = std::max(max_overlap, c.overlap);
@@ -100,7 +111,6 @@ class SerialPairs {
     sys.gathered = 0;
   }
 
- private:
   Eigen::Matrix4Xd own_f_, own_t_;  // each grain's own sum, a padded record each (get4, put4; zero between passes)
   std::vector<std::int32_t> near_;  // list_near's list
   std::vector<std::int32_t> hit_;   // the rows with a contact in this pass

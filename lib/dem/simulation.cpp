@@ -125,7 +125,7 @@ void Simulation::carry_contacts(const PairList& next) {
   const PairList& from = s_.list;
   const auto n = static_cast<std::int64_t>(next.size());
   const int h = history_stride(engine_->history_size());  // (the padding is carried too)
-  const bool spin = s_.has_spin;
+  const bool spin = s_.has_spin, records = s_.pair_records;  // (without records, no forces to carry)
   std::vector<char> touching(static_cast<std::size_t>(n), 0);
   decltype(s_.history) history(static_cast<std::size_t>(n) * static_cast<std::size_t>(h));  // (not written: System)
   Eigen::Matrix4Xd force(4, n), torque(4, spin ? n : 0);
@@ -162,6 +162,7 @@ void Simulation::carry_contacts(const PairList& next) {
       touching[k] = 1;
       ++carried;
       std::copy_n(old_history + static_cast<std::int64_t>(o) * h, h, history.data() + static_cast<std::int64_t>(k) * h);
+      if (!records) continue;
       force.col(k) = s_.pair_force.col(o);
       if (spin) torque.col(k) = s_.pair_torque.col(o);
     }

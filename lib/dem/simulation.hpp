@@ -73,6 +73,10 @@ class Simulation {
   // kRenumberEvery builds.
   static constexpr std::int64_t kRenumberEvery = 3;
   void set_renumbering(std::int64_t builds) { renumber_every_ = builds; }
+  // Whether the passes keep each contact's force and torque for the contact virial (System::
+  // pair_records; on by default). Off, a run on one thread skips two stores per contact, with
+  // bitwise the same trajectory, and grain_virial() refuses the state. Set before the first step.
+  void set_pair_records(bool on) { s_.pair_records = on; }
 
   // The state. The dormant grains' positions are brought up to date first (they move only when
   // read: DormantCrystal::sync), so what a caller sees is exactly what stepping them would have

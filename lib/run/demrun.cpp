@@ -424,6 +424,7 @@ void run_demrun(const RunOptions& opt, const io::Provenance& prov) {
   Simulation sim(set.params, grains, wall, set.zone, set.overlap_limit);
   sim.set_team_choice(TeamChoice(opt.thread_policy == "adaptive"));
   sim.set_renumbering(Simulation::kRenumberEvery);  // (bitwise the same results, faster steps)
+  sim.set_pair_records(set.virial);  // (only the virial reads the pairs' forces)
   io::OutputFile out(opt.output, prov);
   std::unique_ptr<TrajectoryWriter> writer = start_output(opt, in, sim, out);
 

@@ -6,6 +6,7 @@
 #include <array>
 #include <cmath>
 #include <set>
+#include <stdexcept>
 #include <utility>
 #include <vector>
 
@@ -677,4 +678,43 @@ TEST_CASE("a frictionless scene has no springs and no spin state, a frictional o
   CHECK(rough.system().has_spin);
   CHECK(rough.system().w.cols() == 2);
   CHECK(rough.system().history.size() == static_cast<std::size_t>(history_stride(3)) * rough.system().list.size());
+}
+
+TEST_CASE("a run that keeps no pair forces steps bitwise the same, and its virial is refused",
+          "[physics][effects][determinism]") {
+  // Without pair records the one-thread pass skips each contact's force and torque in its slot
+  // (System::pair_records): nothing but the contact virial reads them there.
+  const auto scene = small_scene(4);
+  for (const double mu : {0.3, 0.0}) {
+    INFO("mu = " << mu);
+    auto run = [&](bool records) {
+      Simulation sim(params(mu), scene.grains, scene.wall, Zone{9.5, -5});
+      sim.set_pair_records(records);
+      for (int k = 0; k < 3000; ++k) sim.step();
+      return sim.system();
+    };
+    const System kept = run(true), bare = run(false);
+    REQUIRE(kept.contacts > 0);
+    CHECK(kept.contacts == bare.contacts);
+    CHECK(kept.x == bare.x);
+    CHECK(kept.v == bare.v);
+    CHECK(kept.a == bare.a);
+    CHECK(kept.w == bare.w);
+    CHECK(kept.alpha == bare.alpha);
+    CHECK(kept.touching == bare.touching);
+    // the springs of the touching slots (the others hold nothing meaningful, nor the padding)
+    const std::size_t h = mu > 0 ? 3 : 0, stride = static_cast<std::size_t>(history_stride(static_cast<int>(h)));
+    bool same_springs = true;
+    for (std::size_t k = 0; k < kept.touching.size(); ++k)
+      for (std::size_t m = 0; m < h; ++m)
+        if (kept.touching[k] && kept.history[k * stride + m] != bare.history[k * stride + m]) same_springs = false;
+    CHECK(same_springs);
+    // the records were kept where asked: some touching slot holds a force
+    bool any_force = false;
+    for (std::size_t k = 0; k < kept.touching.size(); ++k)
+      if (kept.touching[k] && !kept.pair_force.col(static_cast<Eigen::Index>(k)).head<3>().isZero()) any_force = true;
+    CHECK(any_force);
+    CHECK_NOTHROW(grain_virial(kept));
+    CHECK_THROWS_AS(grain_virial(bare), std::logic_error);
+  }
 }
