@@ -97,6 +97,14 @@ class SerialPairs {
       }
     for (std::size_t m = 0; m < n_awake_grains; ++m) {
       const Eigen::Index i = awake[m];
+#if defined(__AVX512F__)
+      if (m + 8 <= n_awake_grains && awake[m + 7] == i + 7) {  // eight consecutive grains at once (close8)
+        close8(s.a, own_f, i, kMass);
+        if constexpr (Law::needs_spin) close8(s.alpha, own_t, i, kInertia);
+        m += 7;
+        continue;
+      }
+#endif
       put(s.a, i, (get4(own_f, i) + get(s.a, i)) / kMass);
       if constexpr (Law::needs_spin) put(s.alpha, i, (get4(own_t, i) + get(s.alpha, i)) / kInertia);
     }
@@ -111,6 +119,25 @@ class SerialPairs {
     sys.gathered = 0;
   }
 
+#if defined(__AVX512F__)
+  // p_q = (own_q + p_q) / m for the eight grains q = i .. i + 7: p's 24 consecutive doubles
+  // (three per grain), own's eight padded records (four per grain) packed into three registers
+  // without their padding. The same addition and division per component as one grain at a time,
+  // so the same bits, with three divisions for eight grains where one at a time takes eight.
+  [[gnu::always_inline]] static void close8(double* p, const double* own, Eigen::Index i, double m) {
+    const double* o = own + 4 * i;
+    p += 3 * i;
+    const __m512d o0 = _mm512_loadu_pd(o), o1 = _mm512_loadu_pd(o + 8), o2 = _mm512_loadu_pd(o + 16),
+                  o3 = _mm512_loadu_pd(o + 24);
+    const __m512d c0 = _mm512_permutex2var_pd(o0, _mm512_setr_epi64(0, 1, 2, 4, 5, 6, 8, 9), o1);
+    const __m512d c1 = _mm512_permutex2var_pd(o1, _mm512_setr_epi64(2, 4, 5, 6, 8, 9, 10, 12), o2);
+    const __m512d c2 = _mm512_permutex2var_pd(o2, _mm512_setr_epi64(5, 6, 8, 9, 10, 12, 13, 14), o3);
+    const __m512d mv = _mm512_set1_pd(m);
+    _mm512_storeu_pd(p, _mm512_div_pd(_mm512_add_pd(c0, _mm512_loadu_pd(p)), mv));
+    _mm512_storeu_pd(p + 8, _mm512_div_pd(_mm512_add_pd(c1, _mm512_loadu_pd(p + 8)), mv));
+    _mm512_storeu_pd(p + 16, _mm512_div_pd(_mm512_add_pd(c2, _mm512_loadu_pd(p + 16)), mv));
+  }
+#endif
   Eigen::Matrix4Xd own_f_, own_t_;  // each grain's own sum, a padded record each (get4, put4; zero between passes)
   std::vector<std::int32_t> near_;  // list_near's list
   std::vector<std::int32_t> hit_;   // the rows with a contact in this pass
