@@ -65,8 +65,8 @@ template <class Law, bool Records = true>
 // pair_contact() for each listed slot listed[0 .. n) (list_near(); row_of: each slot's row), for
 // a law with a four-contact form (contact4.hpp): the contacts kLanes at a time (vec4.hpp: four, or
 // eight with AVX-512), the last ones (fewer than that) one by one. Each contact's spring (and
-// with Records its force and torque) is stored in its slot and its flag set; a slot whose grains are not both active
-// gets its flag cleared. The pair loops then add the stored forces in their own order
+// with Records its force and torque) is stored in its slot and its flag set; a slot whose
+// grains are not both active gets its flag cleared. The pair loops then add the stored forces in their own order
 // (pairs_serial.hpp, pairs_parallel.hpp). Returns the number of contacts; max_overlap becomes
 // the largest of it and their overlaps (as std::max over them in slot order: the same value).
 // Each contact is also handed to `add(k, i, j, force, torque)`, in slot order, as soon as it is

@@ -33,8 +33,8 @@ namespace gj::dem {
 // afterwards (most have none, and rewriting their zeros costs a store per grain): the loop
 // notes each row as its first contact arrives (the contacts come in slot order, so a row's
 // contacts are consecutive). The wall's tethers and links follow (WallForces::serial). Each
-// contact's force and torque go to its slot as well only where System::pair_records is set:
-// nothing else on one thread reads them.
+// contact's force and torque also go to its slot only where System::pair_records is set: on one
+// thread nothing but the contact virial reads them there.
 template <class Law>
 class SerialPairs {
  public:

@@ -67,9 +67,9 @@ struct System {
   Eigen::Matrix4Xd pair_torque;       // the torque on i (= on j) of each pair, likewise (has_spin only)
   // Whether every pair pass keeps each contact's force and torque in its slot (pair_force,
   // pair_torque), which only the contact virial reads (grain_virial). The several-thread pass
-  // keeps them whatever this says (its gather reads them); the one-thread pass writes them only
-  // where this is set, and they then hold nothing meaningful after it. A list build carries them
-  // only where it is set. demrun clears it unless its frames carry the virial.
+  // keeps them whatever this says (its gather reads them); the one-thread pass and the list
+  // builds skip them where it is clear, and after a one-thread pass they then hold nothing
+  // meaningful. demrun clears it unless its frames carry the virial.
   bool pair_records = true;
   std::vector<char> touching;         // per pair slot: in contact at the last force computation
   std::int64_t list_version = 0;      // changes whenever `list` (hence `awake`) is replaced
