@@ -25,17 +25,17 @@ using Eigen::Vector3d;
 
 namespace {
 // Two systems' contact state is the same: the same slots touch, and those slots hold the same
-// springs, forces and torques (the others hold nothing meaningful, System; nor does the padding
-// of a slot's record).
-bool same_contact_state(const System& a, const System& b) {
+// springs and, with `records`, forces and torques (the others hold nothing meaningful, System;
+// nor does the padding of a slot's record; nor the forces of a system without pair records).
+bool same_contact_state(const System& a, const System& b, bool records = true) {
   if (a.touching != b.touching || a.history.size() != b.history.size()) return false;
   const std::size_t stride = a.history.size() / std::max<std::size_t>(a.touching.size(), 1);
   const std::size_t h = stride == static_cast<std::size_t>(history_stride(3)) ? 3 : stride;
   for (std::size_t k = 0; k < a.touching.size(); ++k) {
     if (!a.touching[k]) continue;
     const auto c = static_cast<Eigen::Index>(k);
-    if (a.pair_force.col(c).head<3>() != b.pair_force.col(c).head<3>()) return false;
-    if (a.has_spin && a.pair_torque.col(c).head<3>() != b.pair_torque.col(c).head<3>()) return false;
+    if (records && a.pair_force.col(c).head<3>() != b.pair_force.col(c).head<3>()) return false;
+    if (records && a.has_spin && a.pair_torque.col(c).head<3>() != b.pair_torque.col(c).head<3>()) return false;
     for (std::size_t m = 0; m < h; ++m)
       if (a.history[k * stride + m] != b.history[k * stride + m]) return false;
   }
@@ -701,14 +701,7 @@ TEST_CASE("a run that keeps no pair forces steps bitwise the same, and its viria
     CHECK(kept.a == bare.a);
     CHECK(kept.w == bare.w);
     CHECK(kept.alpha == bare.alpha);
-    CHECK(kept.touching == bare.touching);
-    // the springs of the touching slots (the others hold nothing meaningful, nor the padding)
-    const std::size_t h = mu > 0 ? 3 : 0, stride = static_cast<std::size_t>(history_stride(static_cast<int>(h)));
-    bool same_springs = true;
-    for (std::size_t k = 0; k < kept.touching.size(); ++k)
-      for (std::size_t m = 0; m < h; ++m)
-        if (kept.touching[k] && kept.history[k * stride + m] != bare.history[k * stride + m]) same_springs = false;
-    CHECK(same_springs);
+    CHECK(same_contact_state(kept, bare, false));  // the same slots touch, with the same springs
     // the records were kept where asked: some touching slot holds a force
     bool any_force = false;
     for (std::size_t k = 0; k < kept.touching.size(); ++k)
