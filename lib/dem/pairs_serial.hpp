@@ -98,7 +98,9 @@ class SerialPairs {
     for (std::size_t m = 0; m < n_awake_grains; ++m) {
       const Eigen::Index i = awake[m];
 #if defined(__AVX512F__)
-      if (m + 8 <= n_awake_grains && awake[m + 7] == i + 7) {  // eight consecutive grains at once (close8)
+      // eight consecutive grains at once (close8): awake ascends without repeats, so entries m
+      // to m + 7 are grains i to i + 7 exactly where the last is i + 7
+      if (m + 8 <= n_awake_grains && awake[m + 7] == i + 7) {
         close8(s.a, own_f, i, kMass);
         if constexpr (Law::needs_spin) close8(s.alpha, own_t, i, kInertia);
         m += 7;
